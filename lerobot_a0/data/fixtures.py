@@ -48,6 +48,35 @@ def _draw_shape(image: np.ndarray, centre: np.ndarray, radius: float, shape: str
     image[inside] = colour
 
 
+def _clearance(points: np.ndarray, track: np.ndarray, others: list[np.ndarray]) -> np.ndarray:
+    """Distance (px) from each of ``points`` (N, 2) to the nearest point of the target's path and
+    to the nearest other distractor."""
+    nearest = np.linalg.norm(points[:, None] - track[None], axis=2).min(axis=1)
+    for other in others:
+        nearest = np.minimum(nearest, np.linalg.norm(points - other, axis=1))
+    return nearest
+
+
+def _place_distractor(rng, track: np.ndarray, others: list[np.ndarray], radius: float, size: int):
+    """A centre more than 3 radii from the target's path and the other distractors: up to 50 random
+    tries, then (rare, with many distractors) the clearest pixel, which draws nothing from ``rng``
+    so the dataset's later episodes stay as they were."""
+    low, high = radius + 1, size - radius - 2
+    for _attempt in range(50):
+        candidate = rng.uniform(low, high, size=2)
+        if _clearance(candidate[None], track, others)[0] > 3 * radius:
+            return candidate
+    grid = np.arange(np.ceil(low), np.floor(high) + 1)
+    pixels = np.stack(np.meshgrid(grid, grid), axis=-1).reshape(-1, 2)
+    clearance = _clearance(pixels, track, others)
+    if clearance.max() <= 3 * radius:
+        raise ValueError(
+            f"No room for distractor {len(others) + 1} away from the target's path in a {size}px image; "
+            "use fewer distractors or a larger image."
+        )
+    return pixels[np.argmax(clearance)]
+
+
 def synthetic_episode(
     rng: np.random.Generator,
     *,
@@ -73,15 +102,9 @@ def synthetic_episode(
     track = start + phase * (end - start) + np.sin(np.pi * phase) * bend * normal
     track = np.clip(track, radius + 1, size - radius - 2)
 
-    others = []
+    others: list[np.ndarray] = []
     for _ in range(num_distractors):  # distractors away from the target's path
-        for _attempt in range(50):
-            candidate = rng.uniform(radius + 1, size - radius - 2, size=2)
-            if np.min(np.linalg.norm(track - candidate, axis=1)) > 3 * radius and all(
-                np.linalg.norm(candidate - o) > 3 * radius for o in others
-            ):
-                break
-        others.append(candidate)
+        others.append(_place_distractor(rng, track, others, radius, size))
 
     table = np.array([200, 190, 170]) + rng.integers(-12, 12, size=(size, size, 1))
     frames = []

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..robots import RobotSpec
-from .base import TabletopTask, TaskOracle
+from .base import LayoutError, TabletopTask, TaskOracle
 from .open_drawer import OpenDrawer
 from .place_object import PlaceObject
 from .press_button import PressButton
@@ -13,16 +13,33 @@ from .wipe_board import WipeBoard
 
 TASKS: dict[str, type[TabletopTask]] = {t.name: t for t in (PlaceObject, OpenDrawer, PressButton, WipeBoard)}
 
+# About 1 draw in 700 of open_drawer leaves no room for its distractors (the others: none in 5000
+# seeds), so 50 draws in a row never all fail in practice; a config that can never fit still ends.
+MAX_SCENE_DRAWS = 50
+
 
 def available_tasks() -> list[str]:
     return list(TASKS)
 
 
-def make_task(name: str, rng: np.random.Generator, robot: RobotSpec) -> TabletopTask:
-    """A new randomised episode of task ``name`` drawn from ``rng``."""
+def make_task(name: str, rng: np.random.Generator, robot: RobotSpec, **options) -> TabletopTask:
+    """A new randomised episode of task ``name`` drawn from ``rng`` (``options``: the task's keyword
+    arguments, e.g. ``num_distractors``)."""
     if name not in TASKS:
         raise ValueError(f"Unknown a0_tabletop task {name!r}; choose one of {available_tasks()}.")
-    return TASKS[name](rng, robot)
+    # Redraw the whole scene from the same generator: deterministic per seed, and a seed whose first
+    # draw fits keeps exactly that scene.
+    for _ in range(MAX_SCENE_DRAWS):
+        try:
+            return TASKS[name](rng, robot, **options)
+        except LayoutError as err:
+            last = err
+    raise LayoutError(
+        f"No {name} scene fits: {MAX_SCENE_DRAWS} fresh draws all left too little room. Last: {last} "
+        "Use fewer or smaller objects."
+    ) from last
 
 
-__all__ = ["TASKS", "TabletopTask", "TaskOracle", "available_tasks", "make_task"]
+__all__ = [
+    "MAX_SCENE_DRAWS", "TASKS", "LayoutError", "TabletopTask", "TaskOracle", "available_tasks", "make_task",
+]

@@ -86,6 +86,11 @@ def yaw_matrix(yaw: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+class LayoutError(RuntimeError):
+    """This draw of a scene left no room for its objects; a fresh draw of the whole scene usually fits
+    (`tasks.make_task` redraws)."""
+
+
 def sample_layout(
     rng: np.random.Generator,
     radii: list[float],
@@ -97,23 +102,47 @@ def sample_layout(
 ) -> list[np.ndarray]:
     """Non-overlapping (x, y) centres for discs of the given radii, clear of ``obstacles``
     ((centre, radius) pairs), by rejection sampling in the given box (restarting the whole layout
-    when one disc finds no room)."""
+    when one disc finds no room). Raises ValueError if the discs cannot fit in the box at all, and
+    `LayoutError` if this draw's obstacles left no room in ``attempts`` tries."""
+    _check_room(radii, x_range, y_range, gap)
     for _ in range(attempts):
-        placed: list[tuple[np.ndarray, float]] = list(obstacles)
-        for radius in radii:
-            for _ in range(50):
-                centre = np.array([rng.uniform(*x_range), rng.uniform(*y_range)])
-                if all(np.linalg.norm(centre - c) >= radius + r + gap for c, r in placed):
-                    placed.append((centre, radius))
-                    break
-            else:
+        centres = _try_layout(rng, radii, x_range, y_range, gap, obstacles)
+        if centres is not None:
+            return centres
+    raise LayoutError(
+        f"Could not place {len(radii)} objects without overlap in x={x_range}, y={y_range} clear of "
+        f"{len(obstacles)} obstacles in {attempts} tries."
+    )
+
+
+def _try_layout(rng, radii, x_range, y_range, gap, obstacles) -> list[np.ndarray] | None:
+    """One pass of the rejection sampler: the centres, or None when a disc found no room."""
+    placed: list[tuple[np.ndarray, float]] = list(obstacles)
+    for radius in radii:
+        for _ in range(50):
+            centre = np.array([rng.uniform(*x_range), rng.uniform(*y_range)])
+            if all(np.linalg.norm(centre - c) >= radius + r + gap for c, r in placed):
+                placed.append((centre, radius))
                 break
         else:
-            return [centre for centre, _ in placed[len(obstacles) :]]
-    raise RuntimeError(
-        f"Could not place {len(radii)} objects without overlap in x={x_range}, y={y_range}; "
-        "use fewer or smaller objects."
-    )
+            return None
+    return [centre for centre, _ in placed[len(obstacles) :]]
+
+
+def _check_room(radii, x_range, y_range, gap) -> None:
+    """Fail fast where no draw can succeed: the discs grown by gap / 2 must not overlap and lie in the
+    box grown by the largest of them, so their areas cannot add up to more than its area."""
+    if not radii:
+        return
+    grown = np.asarray(radii, dtype=float) + gap / 2
+    needed = float(np.pi * np.sum(grown**2))
+    room = (x_range[1] - x_range[0] + 2 * grown.max()) * (y_range[1] - y_range[0] + 2 * grown.max())
+    if needed > room:
+        raise ValueError(
+            f"{len(radii)} objects of radius up to {max(radii):.3f} m with {gap} m gaps cannot fit without "
+            f"overlap in x={x_range}, y={y_range} (they need {needed:.3f} m^2, the box offers {room:.3f}); "
+            "use fewer or smaller objects."
+        )
 
 
 def add_geom(body: mujoco.MjsBody, kind: str, size, pos=(0.0, 0.0, 0.0), **attributes) -> mujoco.MjsGeom:
