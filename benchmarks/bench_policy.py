@@ -102,7 +102,7 @@ def main() -> None:
         start = time.perf_counter()
         for _ in range(args.repeats):
             with torch.no_grad():
-                policy.sample_waypoints(*tokens)
+                policy.sample_waypoints(tokens)
         print(f"a0_170m  transformer only (5 solver steps on cached encoder tokens): "
               f"{(time.perf_counter() - start) / args.repeats * 1e3:.0f} ms")
 

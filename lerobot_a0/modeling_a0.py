@@ -14,6 +14,7 @@ list of instructions, and for training ``observation.waypoints`` / ``observation
 from __future__ import annotations
 
 from collections import deque
+from typing import NamedTuple
 
 import torch
 from torch import Tensor
@@ -21,7 +22,7 @@ from torch import Tensor
 from lerobot.policies.pretrained import PreTrainedPolicy
 
 from .configuration_a0 import A0Config
-from .data.contract import TASK, WAYPOINTS, WAYPOINTS_MASK
+from .data.contract import TASK, WAYPOINTS, WAYPOINTS_MASK, previous_image_key, stored_history_stride
 from .model.augmentation import CropRotateAugmentation
 from .model.conditioning import blank_like, position_offset_tokens, split_frames
 from .model.diffusion import (
@@ -36,8 +37,18 @@ from .model.diffusion import (
 from .model.factory import make_image_encoder, make_network, make_text_encoder
 from .model.geometry import Letterbox
 from .model.metrics import waypoint_mae_px
-from .model.text import TextConditioner
+from .model.text import TextConditioner, mean_of_valid_tokens
 from .planner import make_planner
+
+
+class Conditions(NamedTuple):
+    """Encoded inputs of the denoiser: text tokens and mask, image (POA) tokens, and the image
+    encoder's contact estimate in normalised square coordinates (None without a pointer)."""
+
+    text_tokens: Tensor
+    text_mask: Tensor
+    image_tokens: Tensor
+    pointer: Tensor | None = None
 
 
 class A0Policy(PreTrainedPolicy):
@@ -63,14 +74,18 @@ class A0Policy(PreTrainedPolicy):
         if channels != 3:
             raise ValueError(f"A0 reads RGB frames: {config.image_key} has {channels} channels, expected 3.")
         # A submodule if trainable (saved in checkpoints), else held frozen outside the module tree.
-        self.image_encoder = image_encoder if image_encoder is not None else make_image_encoder(config)
         self.text = TextConditioner(text_encoder or make_text_encoder(config), config.text_cache_size)
+        self.image_encoder = (
+            image_encoder if image_encoder is not None else make_image_encoder(config, self.text.token_dim)
+        )
         self.model = make_network(
             config,
             text_dim=self.text.token_dim,
             image_dim=self.image_encoder.token_dim,
             image_grid=self.image_encoder.grid,
         )
+        if config.freeze_image_encoder and isinstance(self.image_encoder, torch.nn.Module):
+            self.image_encoder.requires_grad_(False)
         self.letterbox = Letterbox(height, width, self.image_encoder.input_size)
         self.augmentation = CropRotateAugmentation(
             config.augment_crop_prob, config.augment_crop_scale,
@@ -83,6 +98,7 @@ class A0Policy(PreTrainedPolicy):
             config.num_train_timesteps, config.beta_schedule, config.prediction_type, config.solver_order
         )
         self.planner = make_planner(config.planner, **config.planner_kwargs)
+        _check_stored_history(config, dataset_meta)
         self.last_waypoints: Tensor | None = None
         self.reset()
 
@@ -90,6 +106,12 @@ class A0Policy(PreTrainedPolicy):
 
     def get_optim_params(self) -> list[Tensor]:
         return [parameter for parameter in self.parameters() if parameter.requires_grad]
+
+    def train(self, mode: bool = True):
+        super().train(mode)
+        if self.config.freeze_image_encoder and isinstance(self.image_encoder, torch.nn.Module):
+            self.image_encoder.eval()  # fixed: no statistics or dropout change either
+        return self
 
     def reset(self) -> None:
         """Start a new episode: forget queued actions and past frames, reset the planner."""
@@ -102,7 +124,7 @@ class A0Policy(PreTrainedPolicy):
         over supervised elements) or per-sample losses (``"none"``), and logging metrics."""
         if reduction not in ("mean", "none"):
             raise ValueError(f"reduction must be 'mean' or 'none', got {reduction!r}.")
-        images = self._images(batch)
+        images = self._images(batch, training=True)
         texts = self._instructions(batch, len(images))
         waypoints, mask = self._labels(batch)
         current, previous = split_frames(images, batch.get(f"{self.config.image_key}_is_pad"))
@@ -111,7 +133,7 @@ class A0Policy(PreTrainedPolicy):
             previous, current = frames.unbind(dim=1)
         if self.training and self.config.previous_frame_blank_prob + self.config.previous_frame_drop_prob > 0:
             previous = self._drop_previous_frames(current, previous)
-        text_tokens, text_mask, image_tokens = self._conditioning(current, previous, texts)
+        conditions = self._conditioning(current, previous, texts)
 
         clean = to_diffusion_space(self.letterbox.to_square(waypoints))
         noise = torch.randn_like(clean)
@@ -120,7 +142,7 @@ class A0Policy(PreTrainedPolicy):
         # Unsupervised waypoints carry no label: their input slots hold pure noise, so nothing about
         # a padded label can reach the prediction of the supervised ones.
         noisy = torch.where(mask[..., None] > 0, noisy, noise)
-        output = self.model(noisy, timesteps, text_tokens, text_mask, image_tokens)
+        output = self._denoise(noisy, timesteps, conditions)
 
         target = training_target(self.train_scheduler, clean, noise, timesteps)
         weights = self._waypoint_weights(mask)  # (B, T), zero where unsupervised
@@ -129,6 +151,12 @@ class A0Policy(PreTrainedPolicy):
             loss = (squared_error * weights).sum(dim=1) / (2 * weights.sum(dim=1)).clamp_min(1e-8)
         else:
             loss = (squared_error * weights).sum() / (2 * weights.sum()).clamp_min(1e-8)
+        diffusion_loss, pointer_loss = loss, None
+        if conditions.pointer is not None:
+            # L1 of the encoder's contact estimate in the square input's normalised coordinates.
+            pointer_error = (conditions.pointer - self.letterbox.to_square(waypoints[:, 0])).abs().sum(dim=-1)
+            pointer_loss = pointer_error if reduction == "none" else pointer_error.mean()
+            loss = loss + self.config.contact_pointer_loss_weight * pointer_loss
 
         with torch.no_grad():
             estimate = predicted_clean_sample(self.train_scheduler, output.detach(), noisy, timesteps)
@@ -136,7 +164,8 @@ class A0Policy(PreTrainedPolicy):
             _, height, width = self.config.image_shape
             mae, first_mae = waypoint_mae_px(estimate_uv, waypoints, mask, width, height)
         metrics = {
-            "waypoint_mse": float(loss.detach().mean()),
+            "waypoint_mse": float(diffusion_loss.detach().mean()),
+            **({"pointer_l1": float(pointer_loss.detach().mean())} if pointer_loss is not None else {}),
             "waypoint_mae_px": float(mae),
             "first_point_mae_px": float(first_mae),
         }
@@ -152,15 +181,14 @@ class A0Policy(PreTrainedPolicy):
         images = self._images(batch)
         texts = self._instructions(batch, len(images))
         current, previous = split_frames(images, batch.get(f"{self.config.image_key}_is_pad"))
-        waypoints = self.sample_waypoints(*self._conditioning(current, previous, texts), noise=noise)
+        waypoints = self.sample_waypoints(self._conditioning(current, previous, texts), noise=noise)
         self.last_waypoints = waypoints
         return waypoints
 
     @torch.no_grad()
-    def sample_waypoints(
-        self, text_tokens: Tensor, text_mask: Tensor, image_tokens: Tensor, noise: Tensor | None = None
-    ) -> Tensor:
+    def sample_waypoints(self, conditions: Conditions, noise: Tensor | None = None) -> Tensor:
         """The solver loop on already encoded conditions: (B, T, 2) (u, v) of the original frame."""
+        image_tokens = conditions.image_tokens
         shape = (len(image_tokens), self.config.num_waypoints, 2)
         if noise is None:
             noise = torch.randn(shape, device=image_tokens.device)
@@ -168,7 +196,7 @@ class A0Policy(PreTrainedPolicy):
             raise ValueError(f"noise must have shape {shape}, got {tuple(noise.shape)}.")
 
         def denoise(x: Tensor, timestep: Tensor) -> Tensor:
-            return self.model(x, timestep.to(x.device).reshape(1), text_tokens, text_mask, image_tokens)
+            return self._denoise(x, timestep.to(x.device).reshape(1), conditions)
 
         points = sample(self.sample_scheduler, denoise, noise.to(image_tokens.device), self.config.num_inference_steps)
         return self.letterbox.from_square(from_diffusion_space(points)).clamp(0.0, 1.0)
@@ -210,19 +238,33 @@ class A0Policy(PreTrainedPolicy):
 
     # Internals --------------------------------------------------------------------------------
 
-    def _images(self, batch: dict) -> Tensor:
+    def _images(self, batch: dict, training: bool = False) -> Tensor:
+        """The camera's frames: (B, C, H, W), or (B, 2, C, H, W) = [previous, current] from the
+        trainer's delta indices or from the dataset's stored previous frames."""
         key = self.config.image_key
-        if key not in batch:
+        stored = self.config.previous_frame_source == "stored" and self.config.use_position_offset_attention
+        previous_key = previous_image_key(key)
+        if stored and (previous_key in batch or training):
+            if previous_key not in batch:
+                raise KeyError(
+                    f"previous_frame_source='stored': the batch has no {previous_key!r}. Train on a dataset written "
+                    "with --history-stride, or set --policy.previous_frame_source=delta."
+                )
+            current = self._checked_frames(key, batch.get(key), batch)
+            return torch.stack([self._checked_frames(previous_key, batch[previous_key], batch), current], dim=1)
+        return self._checked_frames(key, batch.get(key), batch)
+
+    def _checked_frames(self, key: str, images: Tensor | None, batch: dict | None = None) -> Tensor:
+        if images is None:
             cameras = sorted(k for k in batch if k.startswith("observation.images."))
             raise KeyError(f"A0 needs camera frames at {key!r}; the batch has {cameras or 'no images'}.")
-        images = batch[key]
         expected = self.config.image_shape
-        if images.ndim not in (4, 5) or tuple(images.shape[-3:]) != expected:
+        if images.ndim not in (4, 5) or not self._same_model_input(tuple(images.shape[-3:])):
             raise ValueError(
                 f"{key}: expected frames of shape {expected} (channels, height, width) as in the policy's "
-                f"input features, with a leading batch (and optionally frame) axis; got {tuple(images.shape)}. "
-                f"Resize the frames to {expected[2]}x{expected[1]} (width x height) or train a policy on frames "
-                "of this size."
+                f"input features (or of any size with that aspect ratio), with a leading batch (and optionally "
+                f"frame) axis; got {tuple(images.shape)}. Resize the frames to {expected[2]}x{expected[1]} "
+                "(width x height) or train a policy on frames of this size."
             )
         if not torch.is_floating_point(images):
             raise ValueError(f"{key}: expected float frames in [0, 1], got dtype {images.dtype}; divide uint8 frames by 255.")
@@ -288,20 +330,48 @@ class A0Policy(PreTrainedPolicy):
         previous = torch.where(blank.view(-1, 1, 1, 1), blank_like(previous), previous)
         return torch.where(drop.view(-1, 1, 1, 1), current, previous)
 
-    def _encode_images(self, images: Tensor) -> Tensor:
-        return self.image_encoder(self.letterbox.images(images))
+    def _same_model_input(self, shape: tuple[int, ...]) -> bool:
+        """Frames of another size letterbox onto the same model input when their aspect ratio fits
+        (e.g. a dataset stored at the model's input size, evaluated on the env's full-size frames)."""
+        channels, height, width = shape
+        if (channels, height, width) == self.config.image_shape:
+            return True
+        size = self.image_encoder.input_size
+        return channels == 3 and Letterbox(height, width, size).resized_hw == self.letterbox.resized_hw
 
-    def _conditioning(self, current: Tensor, previous: Tensor, texts: list[str]) -> tuple[Tensor, Tensor, Tensor]:
+    def _letterbox_for(self, images: Tensor) -> Letterbox:
+        height, width = images.shape[-2:]
+        if (height, width) == (self.letterbox.height, self.letterbox.width):
+            return self.letterbox
+        return Letterbox(height, width, self.image_encoder.input_size)
+
+    def _encode_images(self, images: Tensor, pooled_text: Tensor) -> tuple[Tensor, Tensor | None]:
+        """Tokens of the frames and, with a contact pointer, its estimate (square coordinates)."""
+        pixels = self._letterbox_for(images).images(images)
+        if getattr(self.image_encoder, "text_conditioned", False):
+            repeats = len(pixels) // len(pooled_text)  # current and previous frames share the words
+            return self.image_encoder.encode(pixels, pooled_text.repeat(repeats, 1))
+        return self.image_encoder(pixels), None
+
+    def _conditioning(self, current: Tensor, previous: Tensor, texts: list[str]) -> Conditions:
         text_tokens, text_mask = self.text(texts, current.device)
+        pooled = mean_of_valid_tokens(text_tokens, text_mask)
         if not self.config.use_position_offset_attention:
-            image_tokens = position_offset_tokens(self._encode_images(current), None)
+            tokens, pointer = self._encode_images(current, pooled)
+            image_tokens = position_offset_tokens(tokens, None)
         elif previous is current:  # a single frame: the offset is exactly zero
-            tokens = self._encode_images(current)
+            tokens, pointer = self._encode_images(current, pooled)
             image_tokens = position_offset_tokens(tokens, tokens)
         else:
-            tokens = self._encode_images(torch.cat([current, previous]))
+            tokens, pointer = self._encode_images(torch.cat([current, previous]), pooled)
             image_tokens = position_offset_tokens(*tokens.split(len(current)))
-        return text_tokens, text_mask, image_tokens
+            pointer = pointer[: len(current)] if pointer is not None else None  # the current frame's
+        return Conditions(text_tokens, text_mask, image_tokens, pointer)
+
+    def _denoise(self, noisy: Tensor, timesteps: Tensor, conditions: Conditions) -> Tensor:
+        pointer = None if conditions.pointer is None else to_diffusion_space(conditions.pointer)
+        return self.model(noisy, timesteps, conditions.text_tokens, conditions.text_mask, conditions.image_tokens,
+                          pointer=pointer)
 
     @property
     def num_trainable_parameters(self) -> int:
@@ -310,3 +380,15 @@ class A0Policy(PreTrainedPolicy):
     def network_parameter_count(self) -> int:
         """Parameters of the transformer and its adaptors (encoders excluded)."""
         return sum(p.numel() for p in self.model.parameters())
+
+
+def _check_stored_history(config: A0Config, dataset_meta) -> None:
+    """A dataset's stored previous frames must be the ones the policy looks back to."""
+    if config.previous_frame_source != "stored" or dataset_meta is None or not config.use_position_offset_attention:
+        return
+    stride = stored_history_stride(dataset_meta.features, config.image_key)
+    if stride is not None and stride != config.history_stride:
+        raise ValueError(
+            f"The dataset stores previous frames {stride} steps back but history_stride={config.history_stride}; "
+            f"set --policy.history_stride={stride} or record with --history-stride {config.history_stride}."
+        )

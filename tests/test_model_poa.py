@@ -47,8 +47,8 @@ def test_policy_conditions_on_twice_the_tokens_with_poa():
     with_poa = tiny_policy()
     without = tiny_policy(use_position_offset_attention=False)
     batch = random_batch(2, frames=2)
-    _, _, tokens_poa = with_poa._conditioning(*split_frames(batch["observation.images.front"]), batch["task"])
-    _, _, tokens_cur = without._conditioning(*split_frames(batch["observation.images.front"]), batch["task"])
+    tokens_poa = with_poa._conditioning(*split_frames(batch["observation.images.front"]), batch["task"]).image_tokens
+    tokens_cur = without._conditioning(*split_frames(batch["observation.images.front"]), batch["task"]).image_tokens
     grid = with_poa.image_encoder.grid
     assert tokens_poa.shape[1] == 2 * grid[0] * grid[1]
     assert tokens_cur.shape[1] == grid[0] * grid[1]
@@ -59,7 +59,7 @@ def test_policy_conditions_on_twice_the_tokens_with_poa():
 def test_static_scene_gives_zero_offset_tokens():
     policy = tiny_policy()
     frame = torch.rand(1, 3, 64, 64)
-    _, _, tokens = policy._conditioning(frame, frame.clone(), ["push the red square left"])
+    tokens = policy._conditioning(frame, frame.clone(), ["push the red square left"]).image_tokens
     half = tokens.shape[1] // 2
     assert torch.count_nonzero(tokens[:, :half]) == 0
     assert torch.count_nonzero(tokens[:, half:]) > 0

@@ -23,6 +23,17 @@ def test_missing_instruction(policy):
         policy.predict_waypoints(batch)
 
 
+def test_frames_of_another_size_with_the_same_aspect_ratio_give_the_same_model_input(policy):
+    """A dataset stored at the model's input size (64 px) and the env's full-size frames (128 px)
+    letterbox onto the same input: the waypoints agree up to the resize's rounding."""
+    small = random_batch(1)
+    large = {**small, "observation.images.front": torch.nn.functional.interpolate(
+        small["observation.images.front"], size=(128, 128), mode="nearest")}
+    noise = torch.zeros(1, policy.config.num_waypoints, 2)
+    torch.testing.assert_close(policy.predict_waypoints(large, noise=noise),
+                               policy.predict_waypoints(small, noise=noise), atol=1e-3, rtol=0)
+
+
 def test_empty_instruction(policy):
     batch = random_batch(3)
     batch["task"] = ["push the red square left", "", "   "]
@@ -41,7 +52,8 @@ def test_wrong_image_shape_names_expected_and_actual(policy):
     batch = random_batch(2, image_hw=(32, 48))
     expected = (
         "observation.images.front: expected frames of shape (3, 64, 64) (channels, height, width) as in the "
-        "policy's input features, with a leading batch (and optionally frame) axis; got (2, 3, 32, 48)."
+        "policy's input features (or of any size with that aspect ratio), with a leading batch (and optionally "
+        "frame) axis; got (2, 3, 32, 48)."
     )
     with pytest.raises(ValueError, match=re.escape(expected)):
         policy.forward(batch)

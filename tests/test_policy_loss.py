@@ -70,7 +70,7 @@ def per_waypoint_squared_error(policy, batch):
 
     images = batch["observation.images.front"]
     current, previous = split_frames(images)
-    text, mask, tokens = policy._conditioning(current, previous, batch["task"])
+    text, mask, tokens, _ = policy._conditioning(current, previous, batch["task"])
     clean = to_diffusion_space(policy.letterbox.to_square(batch["observation.waypoints"]))
     noise = torch.randn_like(clean)
     t = torch.randint(0, 1000, (len(clean),))

@@ -9,7 +9,12 @@ Every converter, the simulator's demonstration recorder and the A0 policy share 
 - ``observation.waypoints_mask``: float32 (T,), 1 where a waypoint is supervised.
 - ``task``: the instruction (LeRobot's per-frame task string).
 
-Optional, passed through untouched: ``observation.state``, ``action``,
+Optional: ``observation.previous_images.<camera>``, the frame ``history_stride`` steps back (the
+current frame itself in an episode's first ``history_stride`` frames), stored beside each frame so
+that training reads the pair from one row instead of through LeRobot's observation delta
+indices, which query every ``observation.*`` key per sample (~12x slower data loading, measured).
+
+Passed through untouched: ``observation.state``, ``action``,
 ``observation.camera_intrinsics`` (3x3 row-major, flattened to 9) and
 ``observation.camera_extrinsics`` (4x4 camera-to-world, row-major, flattened to 16).
 """
@@ -21,6 +26,8 @@ from collections.abc import Mapping
 import numpy as np
 
 IMAGES_PREFIX = "observation.images."
+PREVIOUS_IMAGES_PREFIX = "observation.previous_images."
+HISTORY_STRIDE_KEY = "history_stride"
 WAYPOINTS = "observation.waypoints"
 WAYPOINTS_MASK = "observation.waypoints_mask"
 STATE = "observation.state"
@@ -38,6 +45,20 @@ def image_key(camera: str) -> str:
     return f"{IMAGES_PREFIX}{camera}"
 
 
+def previous_image_key(camera_or_key: str) -> str:
+    """``observation.previous_images.<camera>`` of a camera name or its ``observation.images.`` key."""
+    camera = camera_or_key[len(IMAGES_PREFIX) :] if camera_or_key.startswith(IMAGES_PREFIX) else camera_or_key
+    return f"{PREVIOUS_IMAGES_PREFIX}{camera}"
+
+
+def stored_history_stride(features: Mapping[str, dict], camera_key: str) -> int | None:
+    """The stride of a dataset's stored previous frames for that camera (None: none stored)."""
+    feature = features.get(previous_image_key(camera_key))
+    if feature is None:
+        return None
+    return int((feature.get("info") or {}).get(HISTORY_STRIDE_KEY, 0)) or None
+
+
 def waypoint_features(
     cameras: Mapping[str, tuple[int, int]],
     num_waypoints: int = DEFAULT_NUM_WAYPOINTS,
@@ -48,6 +69,7 @@ def waypoint_features(
     camera_calibration: bool = False,
     state_names: list[str] | None = None,
     action_names: list[str] | None = None,
+    history_stride: int | None = None,
 ) -> dict[str, dict]:
     """LeRobot ``features`` dict for a dataset in the A0 data contract.
 
@@ -57,6 +79,8 @@ def waypoint_features(
         use_videos: store frames as video (smaller) instead of PNG images.
         state_dim / action_dim: add ``observation.state`` / ``action`` of that size.
         camera_calibration: add ``observation.camera_intrinsics`` and ``..._extrinsics``.
+        history_stride: also store each camera's frame this many steps back
+            (``observation.previous_images.<camera>``, see `previous_frames`).
     """
     if not cameras:
         raise ValueError("A waypoint dataset needs at least one camera, e.g. cameras={'front': (224, 224)}.")
@@ -69,6 +93,12 @@ def waypoint_features(
             "shape": (int(height), int(width), 3),
             "names": ["height", "width", "channels"],
         }
+    if history_stride is not None:
+        if history_stride < 1:
+            raise ValueError(f"history_stride must be >= 1 (frames back), got {history_stride}.")
+        for camera in cameras:
+            features[previous_image_key(camera)] = {**features[image_key(camera)],
+                                                    "info": {HISTORY_STRIDE_KEY: int(history_stride)}}
     features[WAYPOINTS] = {"dtype": "float32", "shape": (num_waypoints, 2), "names": ["waypoint", "uv"]}
     features[WAYPOINTS_MASK] = {"dtype": "float32", "shape": (num_waypoints,), "names": ["waypoint"]}
     if state_dim is not None:
@@ -128,3 +158,16 @@ def original_image_size(features: Mapping[str, dict], camera_key: str) -> tuple[
         return (int(recorded["width"]), int(recorded["height"])), "recorded by the converter"
     height, width = features[camera_key]["shape"][:2]
     return (int(width), int(height)), "stored frame size"
+
+
+def previous_frames(frames, history_stride: int, cameras: list[str]):
+    """Add ``observation.previous_images.<camera>`` to each frame dict of an episode (an iterable,
+    consumed lazily): frame t gets camera frame t - k, or its own in the first k frames, as a
+    policy sees it at an episode start."""
+    from collections import deque
+
+    past: deque = deque(maxlen=history_stride + 1)
+    for frame in frames:
+        past.append({camera: frame[image_key(camera)] for camera in cameras})
+        source = past[0] if len(past) == history_stride + 1 else past[-1]
+        yield {**frame, **{previous_image_key(camera): source[camera] for camera in cameras}}

@@ -137,6 +137,7 @@ class AffordanceDiT(nn.Module):
         spatial_aggregation_layer: bool = True,
         point_dim: int = 2,
         max_text_tokens: int = 1024,
+        pointer_conditioning: bool = False,
     ):
         super().__init__()
         self.num_waypoints = num_waypoints
@@ -146,6 +147,9 @@ class AffordanceDiT(nn.Module):
         self.image_adaptor = build_adaptor(image_adaptor, image_dim, hidden_size)
         self.waypoint_adaptor = build_adaptor(waypoint_adaptor, point_dim, hidden_size)
         self.timestep_embedder = TimestepEmbedder(hidden_size)
+        # Optional: the image encoder's own estimate of the contact point (see ConvImageEncoder),
+        # added to every waypoint token so the denoiser starts from a grounded location.
+        self.pointer_adaptor = build_adaptor("mlp2x_gelu", point_dim, hidden_size) if pointer_conditioning else None
         self.blocks = nn.ModuleList(DiTBlock(hidden_size, num_heads, ffn_hidden_size) for _ in range(depth))
         self.decoder = WaypointDecoder(hidden_size, point_dim, nonlinear=spatial_aggregation_layer)
         self._init_linear_layers()
@@ -173,19 +177,26 @@ class AffordanceDiT(nn.Module):
         text_tokens: torch.Tensor,
         text_mask: torch.Tensor,
         image_tokens: torch.Tensor,
+        pointer: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """Predict the denoising target of (B, T, 2) waypoints in [-1, 1].
 
         text_tokens (B, L, text_dim) with text_mask (B, L) True where valid; image_tokens
-        (B, slots * rows * cols, image_dim) in the grid order of ``image_grid``.
+        (B, slots * rows * cols, image_dim) in the grid order of ``image_grid``; pointer (B, 2) in
+        [-1, 1], required with ``pointer_conditioning``.
         """
+        if (pointer is None) != (self.pointer_adaptor is None):
+            raise ValueError("pointer must be given exactly when the network was built with pointer_conditioning.")
         batch = noisy_waypoints.shape[0]
         if image_tokens.shape[1] != self.num_image_tokens:
             raise ValueError(
                 f"Expected {self.num_image_tokens} image tokens (grid {self.image_grid}), got {image_tokens.shape[1]}."
             )
         timestep_token = self.timestep_embedder(timesteps.expand(batch) if timesteps.numel() == 1 else timesteps)
-        x = torch.cat([timestep_token[:, None], self.waypoint_adaptor(noisy_waypoints)], dim=1)
+        waypoint_tokens = self.waypoint_adaptor(noisy_waypoints)
+        if pointer is not None:
+            waypoint_tokens = waypoint_tokens + self.pointer_adaptor(pointer.to(waypoint_tokens.dtype))[:, None]
+        x = torch.cat([timestep_token[:, None], waypoint_tokens], dim=1)
         x = x + self.sequence_pos_embed.to(x.dtype)
         if text_tokens.shape[1] > self.text_pos_embed.shape[0]:
             raise ValueError(

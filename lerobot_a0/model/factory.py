@@ -35,9 +35,11 @@ def make_text_encoder(config: A0Config) -> FrozenTextEncoder:
     return load_text_encoder(config.text_encoder_name_or_path, config.text_max_length, config.encoder_dtype)
 
 
-def make_image_encoder(config: A0Config) -> ConvImageEncoder | SiglipImageEncoder:
+def make_image_encoder(config: A0Config, text_dim: int | None = None) -> ConvImageEncoder | SiglipImageEncoder:
+    """``text_dim``: width of the pooled instruction embedding FiLM reads (``conv_text_film``)."""
     if config.vision_encoder == "conv":
-        return ConvImageEncoder(config.image_size, config.conv_channels)
+        return ConvImageEncoder(config.image_size, config.conv_channels, text_dim if config.conv_text_film else None,
+                                pointer=config.contact_pointer)
     return load_siglip_encoder(config.vision_encoder_name_or_path, config.encoder_dtype)
 
 
@@ -57,4 +59,5 @@ def make_network(config: A0Config, *, text_dim: int, image_dim: int, image_grid:
         waypoint_adaptor=config.waypoint_adaptor,
         spatial_aggregation_layer=config.use_spatial_aggregation_layer,
         max_text_tokens=config.text_max_length,
+        pointer_conditioning=config.contact_pointer,
     )

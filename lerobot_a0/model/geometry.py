@@ -54,15 +54,20 @@ class Letterbox:
         if tuple(images.shape[-2:]) != (self.height, self.width):
             raise ValueError(f"Letterbox for {self.height}x{self.width} frames got {tuple(images.shape[-2:])}.")
         leading = images.shape[:-3]
-        flat = images.reshape(-1, *images.shape[-3:])
+        flat = self.resize(images.reshape(-1, *images.shape[-3:]))
         resized_h, resized_w = self.resized_hw
-        if (resized_h, resized_w) != (self.height, self.width):
-            flat = F.interpolate(flat, size=(resized_h, resized_w), mode="bilinear", align_corners=False, antialias=True)
         offset_x, offset_y = self.offset_xy
         pad = (offset_x, self.size - resized_w - offset_x, offset_y, self.size - resized_h - offset_y)
         if any(pad):
             flat = F.pad(flat, pad, value=self.fill)
         return flat.reshape(*leading, *flat.shape[-3:])
+
+    def resize(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, C, H, W) -> (N, C, h, w): the resize step alone (datasets store frames shrunk this way)."""
+        resized_h, resized_w = self.resized_hw
+        if (resized_h, resized_w) == tuple(images.shape[-2:]):
+            return images
+        return F.interpolate(images, size=(resized_h, resized_w), mode="bilinear", align_corners=False, antialias=True)
 
     def to_square(self, points_uv: torch.Tensor) -> torch.Tensor:
         """Normalised (u, v) of the original frame -> normalised coordinates of the square input."""

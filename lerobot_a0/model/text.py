@@ -151,3 +151,10 @@ class TextConditioner:
         lengths = torch.tensor([len(sequence) for sequence in sequences])
         mask = torch.arange(tokens.shape[1])[None] < lengths[:, None]
         return tokens.to(device), mask.to(device)
+
+
+def mean_of_valid_tokens(tokens: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """(B, L, D) tokens and (B, L) validity mask -> (B, D) mean over each instruction's valid tokens
+    (the sentence embedding all-MiniLM-L6-v2 was trained to give)."""
+    weights = mask.to(tokens.dtype).unsqueeze(-1)
+    return (tokens * weights).sum(dim=1) / weights.sum(dim=1).clamp_min(1.0)

@@ -46,11 +46,23 @@ class ConvImageEncoder(nn.Module):
     The frame enters with two extra channels holding each pixel's (x, y) in [-1, 1] (CoordConv), so
     token features can say exactly where in their patch an object sits: a from-scratch encoder then
     learns sub-patch localisation in minutes instead of inferring it from border effects.
+
+    With ``text_dim``, every stage is FiLM-modulated by a pooled instruction embedding
+    (``features * (1 + gamma) + beta`` after the norm, gamma and beta linear in the text, zero at
+    initialisation): the words reach the image features early, so a still scene's tokens already
+    single out the object the instruction names. Late cross-attention alone does not learn that at
+    CPU scale (docs/policy.md, "Grounding").
+
+    With ``pointer`` (needs ``text_dim``), a 1x1 conv turns the last text-modulated feature map into
+    a heat map whose spatial-softmax expectation over the cell centres is the encoder's own
+    estimate of the contact point (normalised coordinates of the square input): `encode` returns
+    it beside the tokens, the policy supervises it with the contact label and hands it to the DiT.
     """
 
     frozen = False
 
-    def __init__(self, input_size: int, channels: tuple[int, ...] = (32, 64, 128)):
+    def __init__(self, input_size: int, channels: tuple[int, ...] = (32, 64, 128), text_dim: int | None = None,
+                 pointer: bool = False):
         super().__init__()
         downsample = 2 ** len(channels)
         if input_size % downsample:
@@ -58,28 +70,68 @@ class ConvImageEncoder(nn.Module):
                 f"ConvImageEncoder with {len(channels)} stride-2 stages needs an image size divisible by "
                 f"{downsample}, got {input_size}; change image_size or conv_channels."
             )
-        layers: list[nn.Module] = []
+        self.stages = nn.ModuleList()
         in_channels = 3 + 2
         for out_channels in channels:
-            groups = max(1, out_channels // 16)
-            layers += [
+            self.stages.append(nn.Sequential(
                 nn.Conv2d(in_channels, out_channels, 3, stride=2, padding=1),
-                nn.GroupNorm(groups, out_channels),
-                nn.GELU(),
-            ]
+                nn.GroupNorm(max(1, out_channels // 16), out_channels),
+            ))
             in_channels = out_channels
-        self.net = nn.Sequential(*layers)
+        self.film = None
+        if text_dim is not None:
+            self.film = nn.ModuleList(nn.Linear(text_dim, 2 * c) for c in channels)
+            for layer in self.film:
+                nn.init.zeros_(layer.weight)
+                nn.init.zeros_(layer.bias)
+        if pointer and text_dim is None:
+            raise ValueError("The contact pointer reads text-modulated features: give text_dim with pointer=True.")
+        self.pointer_head = nn.Conv2d(channels[-1], 1, 1) if pointer else None
+        self.activation = nn.GELU()
         self.input_size = input_size
         self.grid = (input_size // downsample, input_size // downsample)
         self.token_dim = channels[-1]
         coords = torch.linspace(-1.0, 1.0, input_size)
         grid_y, grid_x = torch.meshgrid(coords, coords, indexing="ij")
         self.register_buffer("coordinates", torch.stack([grid_x, grid_y])[None], persistent=False)
+        # Cell centres of the last feature map in normalised square coordinates (x / S, pixel
+        # centres at integers: cell i of g spans input pixels [i S/g, (i+1) S/g)).
+        rows, cols = self.grid
+        centre_y = ((torch.arange(rows) + 0.5) * input_size / rows - 0.5) / input_size
+        centre_x = ((torch.arange(cols) + 0.5) * input_size / cols - 0.5) / input_size
+        cy, cx = torch.meshgrid(centre_y, centre_x, indexing="ij")
+        self.register_buffer("cell_centres", torch.stack([cx, cy], dim=-1).reshape(-1, 2), persistent=False)
 
-    def forward(self, images: torch.Tensor) -> torch.Tensor:
+    @property
+    def has_pointer(self) -> bool:
+        return self.pointer_head is not None
+
+    @property
+    def text_conditioned(self) -> bool:
+        return self.film is not None
+
+    def forward(self, images: torch.Tensor, text: torch.Tensor | None = None) -> torch.Tensor:
+        """``images`` (N, 3, S, S) in [0, 1]; ``text`` (N, text_dim), required with FiLM."""
+        return self.encode(images, text)[0]
+
+    def encode(self, images: torch.Tensor, text: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Tokens (N, rows * cols, C) and, with ``pointer``, the contact estimate (N, 2) in [0, 1]
+        of the square input (else None)."""
+        if self.film is not None and text is None:
+            raise ValueError("This ConvImageEncoder is text-conditioned (FiLM): pass the pooled instruction embedding.")
         coordinates = self.coordinates.to(images.dtype).expand(len(images), -1, -1, -1)
-        features = self.net(torch.cat([images * 2.0 - 1.0, coordinates], dim=1))  # (N, C, rows, cols)
-        return features.flatten(2).transpose(1, 2)
+        features = torch.cat([images * 2.0 - 1.0, coordinates], dim=1)
+        for index, stage in enumerate(self.stages):
+            features = stage(features)
+            if self.film is not None:
+                gamma, beta = self.film[index](text).unsqueeze(-1).unsqueeze(-1).chunk(2, dim=1)
+                features = features * (1.0 + gamma) + beta
+            features = self.activation(features)
+        pointer = None
+        if self.pointer_head is not None:
+            weights = self.pointer_head(features).flatten(1).softmax(dim=1)  # (N, rows * cols)
+            pointer = weights @ self.cell_centres.to(weights.dtype)
+        return features.flatten(2).transpose(1, 2), pointer  # (N, rows * cols, C)
 
 
 class SiglipImageEncoder:

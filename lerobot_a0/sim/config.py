@@ -8,6 +8,8 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
+from lerobot_a0.data.frames import stored_frame_size
+
 GYM_ID = "lerobot_a0/A0Tabletop-v0"
 TASK_NAMES = ("place_object", "open_drawer", "press_button", "wipe_board")
 ROBOT_NAMES = ("panda", "kinova_gen3")
@@ -25,6 +27,10 @@ class A0TabletopEnvConfig(EnvConfig):
     ``preprocess_observation`` puts them (``observation.images.front``, ``observation.depth``,
     ``observation.state``, ...).
 
+    ``pixels_size``: shrink the RGB observation to fit this model input size (as ``lerobot-a0-record
+    --frame-size`` stores it); depth stays full-size. For policies trained on such frames that need
+    their training size (LeRobot's diffusion, ACT); A0 letterboxes any size itself.
+
     ``robot_source``: ``auto`` (default; the local mujoco_menagerie model when ``MENAGERIE_ROOT``
     holds it, else the built-in one), ``builtin`` or ``menagerie`` (an error without the file).
     """
@@ -39,6 +45,7 @@ class A0TabletopEnvConfig(EnvConfig):
     obs_mode: str = "rgbd"
     render_mode: str = "rgb_array"
     terminate_on_success: bool = True
+    pixels_size: int | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -63,7 +70,7 @@ class A0TabletopEnvConfig(EnvConfig):
             "camera_extrinsics": PolicyFeature(type=FeatureType.ENV, shape=(16,)),
         }
         if self.obs_mode in ("rgbd", "rgb"):
-            features["pixels/front"] = PolicyFeature(type=FeatureType.VISUAL, shape=(h, w, 3))
+            features["pixels/front"] = PolicyFeature(type=FeatureType.VISUAL, shape=(*stored_frame_size(h, w, self.pixels_size), 3))
         if self.obs_mode == "rgbd":
             features["depth"] = PolicyFeature(type=FeatureType.ENV, shape=(h, w))
         self.features = {**features, **self.features}
@@ -100,4 +107,6 @@ class A0TabletopEnvConfig(EnvConfig):
         }
         if self.robot_source != "auto":  # the env's own default
             kwargs["robot_source"] = self.robot_source
+        if self.pixels_size is not None:
+            kwargs["pixels_size"] = self.pixels_size
         return kwargs

@@ -16,6 +16,9 @@ the physics substeps (2 ms each), so a planner's joint path at the control rate 
 smoothly.
 
 ``robot_source`` ("auto", "builtin", "menagerie") picks the robot's model, see `robots.menagerie`.
+``pixels_size`` shrinks the RGB observation to fit that model input size, exactly as datasets
+recorded with ``--frame-size`` store it (depth, calibration and ``render()`` stay full-size): for
+policies such as LeRobot's diffusion and ACT that need the training frames' own size.
 
 World frame = robot base frame (the robot stands at the origin; the table top is z = 0).
 ``info["is_success"]`` is the task's success detector; reward is 1.0 on success steps, else 0.
@@ -27,6 +30,8 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
+
+from lerobot_a0.data.frames import shrink_frame, stored_frame_size
 
 from .camera import intrinsics_from_fovy, mujoco_camera_to_world, project
 from .rendering import RgbdRenderer
@@ -53,6 +58,7 @@ class A0TabletopEnv(gym.Env):
         terminate_on_success: bool = True,
         camera: CameraPlacement = DEFAULT_CAMERA,
         robot_source: str = "auto",
+        pixels_size: int | None = None,
     ):
         if task not in available_tasks():
             raise ValueError(f"Unknown a0_tabletop task {task!r}; choose one of {available_tasks()}.")
@@ -68,6 +74,7 @@ class A0TabletopEnv(gym.Env):
             )
         self.task = task
         self.robot = robot
+        self.pixels_size = pixels_size
         self.robot_spec = get_robot_spec(robot, robot_source)  # "auto" is resolved once, here
         self.robot_source = self.robot_spec.source
         self.fps = int(fps)
@@ -112,8 +119,9 @@ class A0TabletopEnv(gym.Env):
             "camera_extrinsics": spaces.Box(-np.inf, np.inf, shape=(16,), dtype=np.float32),
         }
         if self.obs_mode in ("rgbd", "rgb"):
+            pixels_hw = stored_frame_size(height, width, self.pixels_size)
             entries["pixels"] = spaces.Dict(
-                {CAMERA_NAME: spaces.Box(0, 255, shape=(height, width, 3), dtype=np.uint8)}
+                {CAMERA_NAME: spaces.Box(0, 255, shape=(*pixels_hw, 3), dtype=np.uint8)}
             )
         if self.obs_mode == "rgbd":
             entries["depth"] = spaces.Box(0.0, np.inf, shape=(height, width), dtype=np.float32)
@@ -245,7 +253,7 @@ class A0TabletopEnv(gym.Env):
         if self.obs_mode in ("rgbd", "rgb"):
             rgb, depth = self._ensure_renderer().render(self.data, CAMERA_NAME, depth=self.obs_mode == "rgbd")
             self._frame = rgb
-            observation["pixels"] = {CAMERA_NAME: rgb}
+            observation["pixels"] = {CAMERA_NAME: shrink_frame(rgb, self.pixels_size)}
             if depth is not None:
                 observation["depth"] = depth
         return observation

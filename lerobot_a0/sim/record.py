@@ -38,6 +38,8 @@ from lerobot_a0.data.contract import (
     WAYPOINTS,
     WAYPOINTS_MASK,
     image_key,
+    previous_frames,
+    record_original_image_size,
     waypoint_features,
 )
 
@@ -87,14 +89,16 @@ class TaskReport:
     seconds: float = 0.0
 
 
-def _episode_frames(rollout, plan_steps, env, num_waypoints) -> Iterator[dict]:
+def _episode_frames(rollout, plan_steps, env, num_waypoints, frame_size: int | None = None) -> Iterator[dict]:
+    from lerobot_a0.data.frames import shrink_frame
+
     height, width = env.image_size
     points = np.array([frame["point"] for frame in rollout.frames])
     labels, masks = frame_labels(points, plan_steps, env.project_points, width, height, num_waypoints)
     for t, frame in enumerate(rollout.frames[:-1]):
         observation = frame["observation"]
         yield {
-            image_key(CAMERA): observation["pixels"][CAMERA],
+            image_key(CAMERA): shrink_frame(observation["pixels"][CAMERA], frame_size),
             WAYPOINTS: labels[t],
             WAYPOINTS_MASK: masks[t],
             STATE: observation["agent_pos"].astype(np.float32),
@@ -104,16 +108,23 @@ def _episode_frames(rollout, plan_steps, env, num_waypoints) -> Iterator[dict]:
         }
 
 
-def dataset_features(robot: str, image_size: tuple[int, int], num_waypoints: int, use_videos: bool) -> dict:
+def dataset_features(robot: str, image_size: tuple[int, int], num_waypoints: int, use_videos: bool,
+                     frame_size: int | None = None, history_stride: int | None = None) -> dict:
+    """The recorded features; with ``frame_size`` the frames are stored shrunk to fit that model
+    input size and the original size is noted (waypoints stay normalised to the rendered frame);
+    with ``history_stride`` each frame's previous frame is stored beside it."""
+    from lerobot_a0.data.frames import stored_frame_size
     from lerobot_a0.sim.robots import get_robot_spec
 
     spec = get_robot_spec(robot)
     joints = list(spec.arm_joints)
-    return waypoint_features(
-        {CAMERA: image_size}, num_waypoints, use_videos=use_videos, state_dim=len(joints) + 1,
-        action_dim=len(joints) + 1, camera_calibration=True, state_names=joints + ["gripper_opening"],
-        action_names=joints + ["gripper_command"],
+    features = waypoint_features(
+        {CAMERA: stored_frame_size(*image_size, frame_size)}, num_waypoints, use_videos=use_videos,
+        state_dim=len(joints) + 1, action_dim=len(joints) + 1, camera_calibration=True,
+        state_names=joints + ["gripper_opening"], action_names=joints + ["gripper_command"],
+        history_stride=history_stride,
     )
+    return record_original_image_size(features, image_size[1], image_size[0]) if frame_size else features
 
 
 def record(
@@ -128,17 +139,21 @@ def record(
     image_size: tuple[int, int] = (224, 224),
     num_waypoints: int = 5,
     use_videos: bool = False,
+    frame_size: int | None = None,
+    history_stride: int | None = None,
     resume: bool = False,
     progress: bool = True,
 ) -> dict[str, TaskReport]:
-    """Record ``episodes`` seeds of each task; return a per-task report."""
+    """Record ``episodes`` seeds of each task; return a per-task report. ``frame_size`` stores
+    frames shrunk to that model input size (e.g. 64 for a0_tiny: training reads 12x fewer pixels);
+    ``history_stride`` stores each frame's previous frame beside it (``previous_frame_source=stored``)."""
     from tqdm.auto import tqdm
 
     from lerobot_a0.data.writer import Episode, WaypointDatasetWriter
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ScriptedExpert
 
-    features = dataset_features(robot, image_size, num_waypoints, use_videos)
+    features = dataset_features(robot, image_size, num_waypoints, use_videos, frame_size, history_stride)
     repo_id = repo_id or f"lerobot_a0/a0_tabletop_{robot}"
     reports = {task: TaskReport() for task in tasks}
     bar = tqdm(total=episodes * len(tasks), desc=f"recording {Path(output).name}", unit="episode", disable=not progress)
@@ -163,7 +178,10 @@ def record(
                             f"{k}={v:.3g}" for k, v in rollout.info.items() if k != "is_success")
                         continue
                     steps = rollout.plan.waypoint_steps()
-                    writer.add_episode(Episode(sid, rollout.instruction, _episode_frames(rollout, steps, env, num_waypoints)))
+                    frames = _episode_frames(rollout, steps, env, num_waypoints, frame_size)
+                    if history_stride is not None:
+                        frames = previous_frames(frames, history_stride, [CAMERA])
+                    writer.add_episode(Episode(sid, rollout.instruction, frames))
                     report.kept += 1
                     report.frames += len(rollout.frames) - 1
                     bar.set_postfix(task=task, kept=report.kept, failed=len(report.failed))
@@ -192,6 +210,12 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--fps", type=int, default=10)
     parser.add_argument("--image-size", type=int, nargs=2, default=[224, 224], metavar=("HEIGHT", "WIDTH"))
     parser.add_argument("--num-waypoints", type=int, default=5)
+    parser.add_argument("--frame-size", type=int, default=None,
+                        help="store frames shrunk to this model input size (64 for a0_tiny: faster training); "
+                        "waypoints stay normalised to the rendered --image-size frame")
+    parser.add_argument("--history-stride", type=int, default=None,
+                        help="also store each frame's previous frame this many steps back, for training with "
+                        "--policy.previous_frame_source=stored (no observation delta indices: faster loading)")
     parser.add_argument("--video", action="store_true", help="store frames as AV1 video instead of PNG images")
     parser.add_argument("--resume", action="store_true", help="continue a dataset; recorded seeds are skipped")
     parser.add_argument("--no-progress", action="store_true")
@@ -221,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
         reports = record(
             args.output, args.tasks, args.robot, args.episodes, seed_start=args.seed_start, repo_id=args.repo_id,
             fps=args.fps, image_size=tuple(args.image_size), num_waypoints=args.num_waypoints, use_videos=args.video,
-            resume=args.resume, progress=not args.no_progress,
+            frame_size=args.frame_size, history_stride=args.history_stride, resume=args.resume, progress=not args.no_progress,
         )
     except FileExistsError as err:
         print(f"lerobot-a0-record: {err}", file=sys.stderr)

@@ -1,0 +1,239 @@
+"""`lerobot-a0-pointing`: still a0_tabletop scenes labelled from the simulator, for pretraining.
+
+A0's first stage teaches the model to point (PixMo one-point samples, mask [1, 0, 0, 0, 0])
+before it learns trajectories. This is that stage for the benchmark: random scenes of every task
+(seeds the demonstrations do not use), each the first frame of an episode, labelled with the
+simulator's ground truth and written in the A0 data contract as one-frame episodes:
+
+* ``--labels contact``: "point to the red block" / "the blue button" / "the handle of the green
+  drawer" ..., the contact point only (mask [1, 0, 0, 0, 0]), as the paper's pointing stage;
+* ``--labels waypoints``: the task's own instruction with all T ground-truth waypoints (the
+  scripted expert's: the contact point and the object's path), an affordance label per scene.
+
+A still scene is exactly what A0 plans from at the start of an episode, where nothing has moved
+and only the words say which object is meant.
+
+    lerobot-a0-pointing --output data/pointing --tasks all --robot panda --scenes 500 --seed-start 100000
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_a0.data.contract import (
+    CAMERA_EXTRINSICS,
+    CAMERA_INTRINSICS,
+    WAYPOINTS,
+    WAYPOINTS_MASK,
+    image_key,
+    previous_frames,
+    record_original_image_size,
+    waypoint_features,
+)
+from lerobot_a0.sim.scene import CAMERA_NAME as CAMERA
+
+logger = logging.getLogger(__name__)
+
+LABEL_KINDS = ("contact", "waypoints")
+# Seeds of pointing scenes start far from the demonstrations' (0...) and evaluation's (1000...).
+DEFAULT_SEED_START = 100_000
+
+POINTING_PHRASINGS = {
+    "place_object": ("point to the {name}", "where is the {name}?", "the {name}"),
+    "open_drawer": (
+        "point to the handle of the {name}",
+        "where is the {name}'s handle?",
+        "the {name} handle",
+    ),
+    "press_button": ("point to the {name}", "where is the {name}?", "the {name}"),
+    "wipe_board": ("point to the {name}", "where is the {name}?", "the {name}"),
+}
+
+
+def pointing_instruction(task: str, target_name: str, rng: np.random.Generator) -> str:
+    """A pointing query for the named object, e.g. "point to the red block"."""
+    return str(rng.choice(POINTING_PHRASINGS[task])).format(name=target_name)
+
+
+def scene_label(
+    env, labels: str, num_waypoints: int, rng: np.random.Generator
+) -> tuple[str, np.ndarray, np.ndarray]:
+    """(instruction, waypoints (T, 2), mask (T,)) of the env's current (freshly reset) scene."""
+    from lerobot_a0.sim.experts import ground_truth_world_waypoints
+
+    env = env.unwrapped
+    height, width = env.image_size
+    pixels = env.project_points(ground_truth_world_waypoints(env, num_waypoints))
+    inside = (pixels[:, 0] >= 0) & (pixels[:, 0] <= width) & (pixels[:, 1] >= 0) & (pixels[:, 1] <= height)
+    if not inside[0]:
+        raise ValueError(
+            f"the contact point {pixels[0].round(1).tolist()} is outside the {width}x{height} image"
+        )
+    waypoints = np.clip(pixels / np.array([width, height]), 0.0, 1.0).astype(np.float32)
+    if labels == "contact":
+        mask = np.zeros(num_waypoints, dtype=np.float32)
+        mask[0] = 1.0
+        waypoints[1:] = waypoints[0]  # the contract pads with the last supervised point
+        return pointing_instruction(env.task, env.task_oracle().target_name, rng), waypoints, mask
+    return env.task_description, waypoints, inside.astype(np.float32)
+
+
+def _scene_frame(observation: dict, waypoints: np.ndarray, mask: np.ndarray, frame_size: int | None) -> dict:
+    from lerobot_a0.data.frames import shrink_frame
+
+    return {
+        image_key(CAMERA): shrink_frame(observation["pixels"][CAMERA], frame_size),
+        WAYPOINTS: waypoints,
+        WAYPOINTS_MASK: mask,
+        CAMERA_INTRINSICS: observation["camera_intrinsics"].astype(np.float32),
+        CAMERA_EXTRINSICS: observation["camera_extrinsics"].astype(np.float32),
+    }
+
+
+def scene_features(
+    image_size: tuple[int, int], frame_size: int | None, num_waypoints: int, history_stride: int | None = None
+) -> dict:
+    from lerobot_a0.data.frames import stored_frame_size
+
+    height, width = image_size
+    features = waypoint_features(
+        {CAMERA: stored_frame_size(height, width, frame_size)},
+        num_waypoints,
+        camera_calibration=True,
+        history_stride=history_stride,
+    )
+    return record_original_image_size(features, width, height)
+
+
+def write_pointing_dataset(
+    output: str | Path,
+    tasks: list[str],
+    robot: str = "panda",
+    scenes: int = 500,
+    *,
+    labels: str = "contact",
+    seed_start: int = DEFAULT_SEED_START,
+    repo_id: str | None = None,
+    image_size: tuple[int, int] = (224, 224),
+    frame_size: int | None = None,
+    num_waypoints: int = 5,
+    history_stride: int | None = None,
+    resume: bool = False,
+    progress: bool = True,
+):
+    """Write ``scenes`` labelled still scenes per task; returns the writer's `WriteSummary`.
+
+    ``frame_size`` stores frames shrunk to fit that model input size (see `lerobot_a0.data.frames`);
+    waypoints stay normalised to the ``image_size`` frame the env renders. ``history_stride`` stores
+    the previous frame beside each scene (the scene itself: nothing has moved yet).
+    """
+    from tqdm.auto import tqdm
+
+    from lerobot_a0.data.writer import Episode, WaypointDatasetWriter
+    from lerobot_a0.sim.env import A0TabletopEnv
+
+    if labels not in LABEL_KINDS:
+        raise ValueError(f"labels must be one of {LABEL_KINDS}, got {labels!r}.")
+    features = scene_features(image_size, frame_size, num_waypoints, history_stride)
+    repo_id = repo_id or f"lerobot_a0/a0_tabletop_pointing_{labels}"
+    bar = tqdm(
+        total=scenes * len(tasks),
+        desc=f"pointing scenes {Path(output).name}",
+        unit="scene",
+        disable=not progress,
+    )
+    with WaypointDatasetWriter(output, repo_id, 10, features, resume=resume, robot_type=robot) as writer:
+        for task in tasks:
+            env = A0TabletopEnv(
+                task=task, robot=robot, observation_height=image_size[0], observation_width=image_size[1]
+            )
+            try:
+                for seed in range(seed_start, seed_start + scenes):
+                    bar.update(1)
+                    source_id = f"{task}-{robot}-{labels}-seed{seed:07d}"
+                    if writer.has_episode(source_id):
+                        writer.summary.skipped_existing += 1
+                        continue
+                    observation, _ = env.reset(seed=seed)
+                    instruction, waypoints, mask = scene_label(
+                        env, labels, num_waypoints, np.random.default_rng(seed)
+                    )
+                    frames = [_scene_frame(observation, waypoints, mask, frame_size)]
+                    if history_stride is not None:
+                        frames = previous_frames(frames, history_stride, [CAMERA])
+                    writer.add_episode(Episode(source_id, instruction, frames))
+            finally:
+                env.close()
+    bar.close()
+    return writer.summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    from lerobot_a0.sim.robots import available_robots
+    from lerobot_a0.sim.tasks import available_tasks
+
+    parser = argparse.ArgumentParser(
+        prog="lerobot-a0-pointing",
+        description="Write still a0_tabletop scenes labelled from the simulator (pointing pretraining set).",
+    )
+    parser.add_argument("--output", required=True, help="dataset folder (must not exist unless --resume)")
+    parser.add_argument("--tasks", nargs="+", default=["all"], help=f"'all' or any of {available_tasks()}")
+    parser.add_argument("--robot", default="panda", choices=available_robots())
+    parser.add_argument("--scenes", type=int, default=500, help="scenes (seeds) per task")
+    parser.add_argument("--labels", default="contact", choices=LABEL_KINDS)
+    parser.add_argument("--seed-start", type=int, default=DEFAULT_SEED_START)
+    parser.add_argument("--repo-id", default=None)
+    parser.add_argument("--image-size", type=int, nargs=2, default=[224, 224], metavar=("HEIGHT", "WIDTH"))
+    parser.add_argument(
+        "--frame-size",
+        type=int,
+        default=None,
+        help="store frames shrunk to this model input size (e.g. 64 for a0_tiny); faster training",
+    )
+    parser.add_argument(
+        "--history-stride",
+        type=int,
+        default=None,
+        help="store the previous frame beside each scene (for --policy.previous_frame_source=stored)",
+    )
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    tasks = available_tasks() if args.tasks == ["all"] else args.tasks
+    unknown = [t for t in tasks if t not in available_tasks()]
+    if unknown:
+        parser.error(f"unknown task(s) {unknown}; choose from {available_tasks()} or 'all'.")
+    if args.scenes < 1:
+        parser.error("--scenes must be >= 1.")
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    start = time.perf_counter()
+    try:
+        summary = write_pointing_dataset(
+            args.output,
+            tasks,
+            args.robot,
+            args.scenes,
+            labels=args.labels,
+            seed_start=args.seed_start,
+            repo_id=args.repo_id,
+            image_size=tuple(args.image_size),
+            frame_size=args.frame_size,
+            history_stride=args.history_stride,
+            resume=args.resume,
+            progress=not args.no_progress,
+        )
+    except FileExistsError as err:
+        print(f"lerobot-a0-pointing: {err}", file=sys.stderr)
+        return 1
+    print(f"{args.output}: {summary} ({time.perf_counter() - start:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,168 @@
+"""lerobot-a0-closed-loop: resumable stages, the results' schema, and a tiny end-to-end run."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lerobot_a0.closed_loop import COLUMNS, Settings, StageState, markdown_table, results_json
+
+TASKS = ("place_object", "open_drawer", "press_button", "wipe_board")
+
+
+def test_a_finished_stage_is_not_run_again(tmp_path):
+    calls = []
+
+    def stage(value):
+        calls.append(value)
+        return {"value": value}
+
+    state = StageState(tmp_path / "state.json")
+    assert state.run("record/panda", stage, 1) == {"value": 1}
+    resumed = StageState(tmp_path / "state.json")  # a new process reads what the last one finished
+    assert resumed.done("record/panda") and not resumed.done("train/a0")
+    assert resumed.run("record/panda", stage, 2) == {"value": 1}
+    assert calls == [1]
+    assert resumed.seconds("record/panda") >= 0.0
+
+
+def test_an_interrupted_stage_leaves_no_result(tmp_path):
+    state = StageState(tmp_path / "state.json")
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        state.run("train/a0", interrupted)
+    assert not StageState(tmp_path / "state.json").done("train/a0")
+
+
+def _finished_state(tmp_path, settings):
+    state = StageState(tmp_path / "state.json")
+    for column in settings.columns:
+        for robot in ("panda",) if column in ("diffusion", "act") else settings.robots:
+            for k, task in enumerate(settings.tasks):
+                rate = (k + 1) / 4
+                state.results[f"eval/{column}/{robot}/{task}"] = {
+                    "success_rate": rate,
+                    "successes": {"1000": True},
+                }
+    state.results["grounding"] = {t: {"hit_rate": 0.9, "hits": 9, "scenes": 10} for t in settings.tasks}
+    state.results["failures/a0/panda/wipe_board"] = {
+        "1001": "wrong object: the contact point is off the named object",
+        "1002": "IK infeasible (pose 3)",
+    }
+    return state
+
+
+def test_results_follow_the_issue_schema(tmp_path):
+    settings = Settings(work_dir=tmp_path, columns=COLUMNS, finetune_steps=1500)
+    results = results_json(settings, _finished_state(tmp_path, settings), train_budget_s=3600.0)
+    for column in ("a0", "oracle", "a0_both_robots"):
+        assert set(results[column]) == {"panda", "kinova_gen3"}
+        assert set(results[column]["panda"]) == set(TASKS)
+    for column in ("diffusion", "act"):
+        assert set(results[column]) == {"panda"}  # trained and evaluated on the Panda only
+    assert all(0.0 <= v <= 1.0 for c in COLUMNS for r in results[c].values() for v in r.values())
+    assert results["episodes_per_cell"] == 50 and results["train_budget_s"] == 3600.0
+    assert results["grounding"] == dict.fromkeys(TASKS, 0.9)
+    assert results["failures"]["panda/wipe_board"] == {"wrong object": 1, "IK infeasible": 1}
+    json.dumps(results)  # serialisable
+    table = markdown_table(results, settings.tasks)
+    assert "| place_object | 25% | 25% |" in table and "first-frame grounding" in table
+    assert "panda/wipe_board: 1 wrong object, 1 IK infeasible" in table
+
+
+def test_unfinished_columns_are_left_out_of_the_results(tmp_path):
+    settings = Settings(work_dir=tmp_path, columns=COLUMNS, finetune_steps=1500)
+    state = _finished_state(tmp_path, settings)
+    del state.results["eval/a0/kinova_gen3/open_drawer"]
+    assert set(results_json(settings, state, 0.0)["a0"]) == {"panda"}
+
+
+def test_settings_are_checked():
+    with pytest.raises(ValueError, match="Unknown column"):
+        Settings(work_dir=Path("x"), columns=("a0", "pi0"))
+    with pytest.raises(ValueError, match="episodes must be >= 1"):
+        Settings(work_dir=Path("x"), episodes=0)
+    with pytest.raises(ValueError, match="a0_both_robots column fine-tunes"):
+        Settings(work_dir=Path("x"), columns=("a0_both_robots",), finetune_steps=0)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1500)
+def test_closed_loop_end_to_end_on_a_tiny_budget_and_resume(tmp_path):
+    """Every stage for real (record, pointing set, two-stage A0 training, diffusion and ACT through
+    lerobot-train, lerobot-eval of every column on both robots, grounding, failure reasons, GIFs) at
+    a toy size; a second run finds everything done and rewrites the same results."""
+    work = tmp_path / "closed_loop"
+    results_file = tmp_path / "results" / "closed_loop.json"
+    command = [
+        sys.executable,
+        "-m",
+        "lerobot_a0.closed_loop",
+        "--work-dir",
+        str(work),
+        "--results",
+        str(results_file),
+        "--tasks",
+        "press_button",
+        "--demo-seeds",
+        "1",
+        "--pointing-scenes",
+        "2",
+        "--pointing-steps",
+        "2",
+        "--finetune-steps",
+        "2",
+        "--columns",
+        *COLUMNS,
+        "--episodes",
+        "1",
+        "--grounding-scenes",
+        "2",
+        "--episode-length",
+        "40",
+        "--batch-size",
+        "4",
+        "--baseline-budget-s",
+        "1",
+    ]
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
+    first = subprocess.run(command, capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr[-4000:]
+    results = json.loads(results_file.read_text())
+    assert set(results["a0"]) == {"panda", "kinova_gen3"} and set(results["diffusion"]) == {"panda"}
+    for column in COLUMNS:
+        for rates in results[column].values():
+            assert set(rates) == {"press_button"} and 0.0 <= rates["press_button"] <= 1.0
+    assert results["oracle"]["panda"]["press_button"] == 1.0  # ground-truth waypoints through the planner
+    assert results["episodes_per_cell"] == 1 and 0.0 <= results["grounding"]["press_button"] <= 1.0
+    assert (work / "gifs" / "a0_kinova_gen3_press_button.gif").stat().st_size > 1000
+    assert results_file.with_suffix(".md").read_text().startswith("| task |")
+    for cell, failures in results["failures_per_episode"].items():
+        assert all(isinstance(reason, str) and reason for reason in failures.values()), cell
+
+    state_before = (work / "state.json").read_text()
+    second = subprocess.run(command, capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert second.returncode == 0, second.stderr[-4000:]
+    assert "done before, skipped" in second.stderr + second.stdout
+    assert (work / "state.json").read_text() == state_before
+    assert json.loads(results_file.read_text())["a0"] == results["a0"]
+
+
+def test_training_time_is_the_median_logged_step_time_times_the_steps(tmp_path):
+    from lerobot_a0.closed_loop import training_seconds
+
+    log = tmp_path / "train.log"
+    log.write_text(
+        "INFO step:100 smpl:6K loss:0.2 updt_s:0.2 data_s:0.1 smp/s:64 waypoint_mse:0.2\n"
+        "$ lerobot-train --resume=true\n"  # a resumed run logs at its own speed
+        "INFO step:200 smpl:13K loss:0.2 updt_s:0.2 data_s:0.1 smp/s:128\n"
+        "INFO step:300 smpl:19K loss:0.2 updt_s:2.0 data_s:0.1 smp/s:8\n"  # slowed by another job
+    )
+    assert training_seconds(log, batch_size=64, steps=200) == pytest.approx(200 * 64 / 64)
+    assert training_seconds(tmp_path / "missing.log", 64, 100) == 0.0
