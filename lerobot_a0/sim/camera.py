@@ -28,6 +28,12 @@ def mujoco_camera_to_world(position: np.ndarray, xmat: np.ndarray) -> np.ndarray
     return transform
 
 
+def inside_image(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(N,) whether pixels (N, 2) lie on the image, edges included (the contract's (u, v) in [0, 1])."""
+    pixels = np.asarray(pixels, dtype=float)
+    return (pixels[:, 0] >= 0) & (pixels[:, 0] <= width) & (pixels[:, 1] >= 0) & (pixels[:, 1] <= height)
+
+
 def project(points: np.ndarray, intrinsics: np.ndarray, camera_to_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World points (N, 3) -> pixels (N, 2) as (u, v) and their depth along the optical axis (N,)."""
     points = np.atleast_2d(np.asarray(points, dtype=float))

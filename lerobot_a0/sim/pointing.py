@@ -36,6 +36,8 @@ from lerobot_a0.data.contract import (
     record_original_image_size,
     waypoint_features,
 )
+from lerobot_a0.data.frames import shrink_frame, stored_frame_size
+from lerobot_a0.sim.camera import inside_image
 from lerobot_a0.sim.scene import CAMERA_NAME as CAMERA
 
 logger = logging.getLogger(__name__)
@@ -70,7 +72,7 @@ def scene_label(
     env = env.unwrapped
     height, width = env.image_size
     pixels = env.project_points(ground_truth_world_waypoints(env, num_waypoints))
-    inside = (pixels[:, 0] >= 0) & (pixels[:, 0] <= width) & (pixels[:, 1] >= 0) & (pixels[:, 1] <= height)
+    inside = inside_image(pixels, width, height)
     if not inside[0]:
         raise ValueError(
             f"the contact point {pixels[0].round(1).tolist()} is outside the {width}x{height} image"
@@ -85,8 +87,6 @@ def scene_label(
 
 
 def _scene_frame(observation: dict, waypoints: np.ndarray, mask: np.ndarray, frame_size: int | None) -> dict:
-    from lerobot_a0.data.frames import shrink_frame
-
     return {
         image_key(CAMERA): shrink_frame(observation["pixels"][CAMERA], frame_size),
         WAYPOINTS: waypoints,
@@ -99,8 +99,6 @@ def _scene_frame(observation: dict, waypoints: np.ndarray, mask: np.ndarray, fra
 def scene_features(
     image_size: tuple[int, int], frame_size: int | None, num_waypoints: int, history_stride: int | None = None
 ) -> dict:
-    from lerobot_a0.data.frames import stored_frame_size
-
     height, width = image_size
     features = waypoint_features(
         {CAMERA: stored_frame_size(height, width, frame_size)},
@@ -176,7 +174,7 @@ def write_pointing_dataset(
 
 def main(argv: list[str] | None = None) -> int:
     from lerobot_a0.sim.robots import available_robots
-    from lerobot_a0.sim.tasks import available_tasks
+    from lerobot_a0.sim.tasks import available_tasks, resolve_tasks
 
     parser = argparse.ArgumentParser(
         prog="lerobot-a0-pointing",
@@ -205,10 +203,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    tasks = available_tasks() if args.tasks == ["all"] else args.tasks
-    unknown = [t for t in tasks if t not in available_tasks()]
-    if unknown:
-        parser.error(f"unknown task(s) {unknown}; choose from {available_tasks()} or 'all'.")
+    try:
+        tasks = resolve_tasks(args.tasks)
+    except ValueError as err:
+        parser.error(str(err))
     if args.scenes < 1:
         parser.error("--scenes must be >= 1.")
     logging.basicConfig(level=logging.INFO, format="%(message)s")

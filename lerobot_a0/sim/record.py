@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_a0.sim.camera import inside_image
 from lerobot_a0.data.contract import (
     ACTION,
     CAMERA_EXTRINSICS,
@@ -66,7 +67,7 @@ def frame_labels(points: np.ndarray, waypoint_steps: list[int], project, width: 
         ahead = [points[t]] + [points[s] for s in after if s > t]
         ahead = (ahead + [ahead[-1]] * num_waypoints)[:num_waypoints]
         pixels = project(np.array(ahead))
-        inside = (pixels[:, 0] >= 0) & (pixels[:, 0] <= width) & (pixels[:, 1] >= 0) & (pixels[:, 1] <= height)
+        inside = inside_image(pixels, width, height)
         uv = np.clip(pixels / np.array([width, height]), 0.0, 1.0)
         mask = inside.astype(np.float32)
         mask[0] = 1.0  # the contact point is always supervised (clipped if it left the image)
@@ -194,7 +195,7 @@ def record(
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     from lerobot_a0.sim.robots import available_robots
-    from lerobot_a0.sim.tasks import available_tasks
+    from lerobot_a0.sim.tasks import available_tasks, resolve_tasks
 
     parser = argparse.ArgumentParser(
         prog="lerobot-a0-record",
@@ -220,10 +221,10 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--resume", action="store_true", help="continue a dataset; recorded seeds are skipped")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    tasks = available_tasks() if args.tasks == ["all"] else args.tasks
-    unknown = [t for t in tasks if t not in available_tasks()]
-    if unknown:
-        parser.error(f"unknown task(s) {unknown}; choose from {available_tasks()} or 'all'.")
+    try:
+        tasks = resolve_tasks(args.tasks)
+    except ValueError as err:
+        parser.error(str(err))
     if args.episodes < 1:
         parser.error("--episodes must be >= 1.")
     args.tasks = tasks

@@ -22,6 +22,15 @@ def available_tasks() -> list[str]:
     return list(TASKS)
 
 
+def resolve_tasks(names: list[str]) -> list[str]:
+    """Task names from a command line: ``["all"]`` or known names (a ValueError names the others)."""
+    tasks = available_tasks() if list(names) == ["all"] else list(names)
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        raise ValueError(f"unknown task(s) {unknown}; choose from {available_tasks()} or 'all'.")
+    return tasks
+
+
 def make_task(name: str, rng: np.random.Generator, robot: RobotSpec, **options) -> TabletopTask:
     """A new randomised episode of task ``name`` drawn from ``rng`` (``options``: the task's keyword
     arguments, e.g. ``num_distractors``)."""
@@ -42,4 +51,5 @@ def make_task(name: str, rng: np.random.Generator, robot: RobotSpec, **options) 
 
 __all__ = [
     "MAX_SCENE_DRAWS", "TASKS", "LayoutError", "TabletopTask", "TaskOracle", "available_tasks", "make_task",
+    "resolve_tasks",
 ]
