@@ -43,7 +43,7 @@ from .planner import make_planner
 
 class Conditions(NamedTuple):
     """Encoded inputs of the denoiser: text tokens and mask, image (POA) tokens, and the image
-    encoder's contact estimate in normalised square coordinates (None without a pointer)."""
+    encoder's waypoint estimates (B, K, 2) in normalised square coordinates (None without a pointer)."""
 
     text_tokens: Tensor
     text_mask: Tensor
@@ -153,9 +153,15 @@ class A0Policy(PreTrainedPolicy):
             loss = (squared_error * weights).sum() / (2 * weights.sum()).clamp_min(1e-8)
         diffusion_loss, pointer_loss = loss, None
         if conditions.pointer is not None:
-            # L1 of the encoder's contact estimate in the square input's normalised coordinates.
-            pointer_error = (conditions.pointer - self.letterbox.to_square(waypoints[:, 0])).abs().sum(dim=-1)
-            pointer_loss = pointer_error if reduction == "none" else pointer_error.mean()
+            # L1 of the encoder's waypoint estimates in the square input's normalised coordinates,
+            # over the supervised waypoints it estimates.
+            count = conditions.pointer.shape[1]
+            pointer_mask = mask[:, :count]
+            pointer_error = (conditions.pointer - self.letterbox.to_square(waypoints[:, :count])).abs().sum(dim=-1)
+            per_sample = (pointer_error * pointer_mask).sum(dim=1) / pointer_mask.sum(dim=1).clamp_min(1.0)
+            pointer_loss = per_sample if reduction == "none" else (
+                (pointer_error * pointer_mask).sum() / pointer_mask.sum().clamp_min(1.0)
+            )
             loss = loss + self.config.contact_pointer_loss_weight * pointer_loss
 
         with torch.no_grad():

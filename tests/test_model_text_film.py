@@ -1,11 +1,12 @@
-"""The CPU preset's grounding path: FiLM of the conv encoder by the instruction, and the contact
-pointer (a spatial-softmax heat map on the text-modulated features) that the DiT reads."""
+"""The CPU preset's grounding path: FiLM of the conv encoder by the instruction, and the waypoint
+pointer (spatial-softmax heat maps on the text-modulated features) that the DiT reads."""
 
 import numpy as np
 import pytest
 import torch
 
 from lerobot_a0.configuration_a0 import A0Config
+from lerobot_a0.model.dit import AffordanceDiT
 from lerobot_a0.model.testing import random_batch, tiny_policy
 from lerobot_a0.model.vision import ConvImageEncoder
 
@@ -27,7 +28,7 @@ def test_film_starts_as_the_identity_and_then_makes_tokens_depend_on_the_words()
 
 
 def test_pointer_is_the_expected_cell_centre_of_its_heat_map():
-    encoder = ConvImageEncoder(32, (8, 16), text_dim=6, pointer=True)
+    encoder = ConvImageEncoder(32, (8, 16), text_dim=6, pointer_points=5)
     assert encoder.grid == (8, 8)
     # cell i of 8 over 32 px spans pixels [4i, 4i + 4): centre 4i + 1.5, normalised by 32
     assert torch.allclose(encoder.cell_centres[0], torch.tensor([1.5 / 32, 1.5 / 32]))
@@ -35,11 +36,49 @@ def test_pointer_is_the_expected_cell_centre_of_its_heat_map():
         encoder.cell_centres[8 * 2 + 5], torch.tensor([(4 * 5 + 1.5) / 32, (4 * 2 + 1.5) / 32])
     )
     tokens, pointer = encoder.encode(torch.rand(3, 3, 32, 32), torch.randn(3, 6))
-    assert tokens.shape == (3, 64, 16) and pointer.shape == (3, 2)
+    assert tokens.shape == (3, 64, 16) and pointer.shape == (3, 5, 2)
     low, high = encoder.cell_centres.min(), encoder.cell_centres.max()
     assert ((pointer >= low) & (pointer <= high)).all()
-    with pytest.raises(ValueError, match="give text_dim with pointer=True"):
-        ConvImageEncoder(32, (8, 16), pointer=True)
+    # A heat map that is one cell's spike points at exactly that cell's centre.
+    with torch.no_grad():
+        encoder.pointer_head.weight.zero_()
+        encoder.pointer_head.bias.zero_()
+    assert torch.allclose(encoder.encode(torch.rand(1, 3, 32, 32), torch.randn(1, 6))[1],
+                          encoder.cell_centres.mean(dim=0).expand(1, 5, 2), atol=1e-6)
+    with pytest.raises(ValueError, match="give text_dim with pointer_points > 0"):
+        ConvImageEncoder(32, (8, 16), pointer_points=1)
+
+
+@pytest.mark.parametrize("pointer_waypoints", [1, 5])
+def test_the_dit_reads_one_or_one_per_waypoint_pointer(pointer_waypoints):
+    policy = tiny_policy(conv_text_film=True, contact_pointer=True, pointer_waypoints=pointer_waypoints)
+    assert policy.image_encoder.pointer_head.out_channels == pointer_waypoints
+    loss, metrics = policy.forward(random_batch(3))
+    assert torch.isfinite(loss) and metrics["pointer_l1"] > 0
+    network = AffordanceDiT(num_waypoints=5, hidden_size=16, depth=1, num_heads=2, ffn_hidden_size=32, text_dim=6,
+                            image_dim=8, image_grid=(1, 2, 2), pointer_conditioning=True)
+    inputs = (torch.randn(3, 5, 2), torch.zeros(3, dtype=torch.long), torch.randn(3, 4, 6),
+              torch.ones(3, 4, dtype=torch.bool), torch.randn(3, 4, 8))
+    for count in (1, 5):
+        assert network(*inputs, pointer=torch.zeros(3, count, 2)).shape == (3, 5, 2)
+    with pytest.raises(ValueError, match=r"pointer must be \(B, 1, 2\) or \(B, 5, 2\), got \(3, 2, 2\)"):
+        network(*inputs, pointer=torch.zeros(3, 2, 2))
+
+
+def test_the_pointer_loss_skips_unsupervised_waypoints():
+    """A pointing sample (mask [1, 0, 0, 0, 0]) trains only the contact heat map."""
+    policy = tiny_policy(conv_text_film=True, contact_pointer=True, pointer_waypoints=5)
+    batch = random_batch(4)
+    batch["observation.waypoints_mask"] = torch.tensor([[1.0, 0, 0, 0, 0]]).repeat(4, 1)
+    _, metrics = policy.forward(batch)
+    # Garbage in the unsupervised labels changes nothing in the pointer loss.
+    batch["observation.waypoints"][:, 1:] = 0.987
+    torch.manual_seed(0)
+    _, first = policy.forward(batch)
+    batch["observation.waypoints"][:, 1:] = 0.013
+    torch.manual_seed(0)
+    _, second = policy.forward(batch)
+    assert first["pointer_l1"] == pytest.approx(second["pointer_l1"])
 
 
 def test_policy_trains_the_pointer_on_the_contact_label():
@@ -91,6 +130,8 @@ def test_pointer_fits_the_named_shapes_of_still_scenes():
 def test_config_refuses_a_pointer_without_film_and_film_on_siglip():
     with pytest.raises(ValueError, match="set conv_text_film=true too"):
         A0Config(contact_pointer=True)
+    with pytest.raises(ValueError, match="pointer_waypoints must be 1 .* or num_waypoints=5, got 3"):
+        A0Config(conv_text_film=True, contact_pointer=True, pointer_waypoints=3)
     with pytest.raises(ValueError, match="conv_text_film needs vision_encoder='conv'"):
         A0Config(conv_text_film=True, vision_encoder="siglip")
 

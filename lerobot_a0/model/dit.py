@@ -147,8 +147,9 @@ class AffordanceDiT(nn.Module):
         self.image_adaptor = build_adaptor(image_adaptor, image_dim, hidden_size)
         self.waypoint_adaptor = build_adaptor(waypoint_adaptor, point_dim, hidden_size)
         self.timestep_embedder = TimestepEmbedder(hidden_size)
-        # Optional: the image encoder's own estimate of the contact point (see ConvImageEncoder),
-        # added to every waypoint token so the denoiser starts from a grounded location.
+        # Optional: the image encoder's own estimates of the waypoints (see ConvImageEncoder), each
+        # added to its waypoint token (a single contact estimate to all of them), so the denoiser
+        # starts from grounded locations.
         self.pointer_adaptor = build_adaptor("mlp2x_gelu", point_dim, hidden_size) if pointer_conditioning else None
         self.blocks = nn.ModuleList(DiTBlock(hidden_size, num_heads, ffn_hidden_size) for _ in range(depth))
         self.decoder = WaypointDecoder(hidden_size, point_dim, nonlinear=spatial_aggregation_layer)
@@ -182,8 +183,8 @@ class AffordanceDiT(nn.Module):
         """Predict the denoising target of (B, T, 2) waypoints in [-1, 1].
 
         text_tokens (B, L, text_dim) with text_mask (B, L) True where valid; image_tokens
-        (B, slots * rows * cols, image_dim) in the grid order of ``image_grid``; pointer (B, 2) in
-        [-1, 1], required with ``pointer_conditioning``.
+        (B, slots * rows * cols, image_dim) in the grid order of ``image_grid``; pointer (B, K, 2) in
+        [-1, 1] with K = 1 or T, required with ``pointer_conditioning``.
         """
         if (pointer is None) != (self.pointer_adaptor is None):
             raise ValueError("pointer must be given exactly when the network was built with pointer_conditioning.")
@@ -195,7 +196,11 @@ class AffordanceDiT(nn.Module):
         timestep_token = self.timestep_embedder(timesteps.expand(batch) if timesteps.numel() == 1 else timesteps)
         waypoint_tokens = self.waypoint_adaptor(noisy_waypoints)
         if pointer is not None:
-            waypoint_tokens = waypoint_tokens + self.pointer_adaptor(pointer.to(waypoint_tokens.dtype))[:, None]
+            if pointer.ndim != 3 or pointer.shape[1] not in (1, self.num_waypoints):
+                raise ValueError(
+                    f"pointer must be (B, 1, 2) or (B, {self.num_waypoints}, 2), got {tuple(pointer.shape)}."
+                )
+            waypoint_tokens = waypoint_tokens + self.pointer_adaptor(pointer.to(waypoint_tokens.dtype))
         x = torch.cat([timestep_token[:, None], waypoint_tokens], dim=1)
         x = x + self.sequence_pos_embed.to(x.dtype)
         if text_tokens.shape[1] > self.text_pos_embed.shape[0]:

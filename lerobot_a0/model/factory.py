@@ -39,7 +39,7 @@ def make_image_encoder(config: A0Config, text_dim: int | None = None) -> ConvIma
     """``text_dim``: width of the pooled instruction embedding FiLM reads (``conv_text_film``)."""
     if config.vision_encoder == "conv":
         return ConvImageEncoder(config.image_size, config.conv_channels, text_dim if config.conv_text_film else None,
-                                pointer=config.contact_pointer)
+                                pointer_points=config.pointer_waypoints if config.contact_pointer else 0)
     return load_siglip_encoder(config.vision_encoder_name_or_path, config.encoder_dtype)
 
 

@@ -53,16 +53,19 @@ class ConvImageEncoder(nn.Module):
     single out the object the instruction names. Late cross-attention alone does not learn that at
     CPU scale (docs/policy.md, "Grounding").
 
-    With ``pointer`` (needs ``text_dim``), a 1x1 conv turns the last text-modulated feature map into
-    a heat map whose spatial-softmax expectation over the cell centres is the encoder's own
-    estimate of the contact point (normalised coordinates of the square input): `encode` returns
-    it beside the tokens, the policy supervises it with the contact label and hands it to the DiT.
+    With ``pointer_points`` = K > 0 (needs ``text_dim``), a 1x1 conv turns the last text-modulated
+    feature map into K heat maps whose spatial-softmax expectations over the cell centres are the
+    encoder's own estimates of the first K waypoints (normalised coordinates of the square input):
+    `encode` returns them beside the tokens, the policy supervises them with the waypoint labels and
+    hands them to the DiT. A heat map localises far better than attention over tokens at CPU
+    scale: with the contact alone (K = 1) the plate a block goes to and the board an eraser wipes
+    stay unlocalised (docs/closed_loop.md).
     """
 
     frozen = False
 
     def __init__(self, input_size: int, channels: tuple[int, ...] = (32, 64, 128), text_dim: int | None = None,
-                 pointer: bool = False):
+                 pointer_points: int = 0):
         super().__init__()
         downsample = 2 ** len(channels)
         if input_size % downsample:
@@ -84,9 +87,11 @@ class ConvImageEncoder(nn.Module):
             for layer in self.film:
                 nn.init.zeros_(layer.weight)
                 nn.init.zeros_(layer.bias)
-        if pointer and text_dim is None:
-            raise ValueError("The contact pointer reads text-modulated features: give text_dim with pointer=True.")
-        self.pointer_head = nn.Conv2d(channels[-1], 1, 1) if pointer else None
+        if pointer_points < 0:
+            raise ValueError(f"pointer_points must be >= 0, got {pointer_points}.")
+        if pointer_points and text_dim is None:
+            raise ValueError("The waypoint pointer reads text-modulated features: give text_dim with pointer_points > 0.")
+        self.pointer_head = nn.Conv2d(channels[-1], pointer_points, 1) if pointer_points else None
         self.activation = nn.GELU()
         self.input_size = input_size
         self.grid = (input_size // downsample, input_size // downsample)
@@ -115,8 +120,8 @@ class ConvImageEncoder(nn.Module):
         return self.encode(images, text)[0]
 
     def encode(self, images: torch.Tensor, text: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Tokens (N, rows * cols, C) and, with ``pointer``, the contact estimate (N, 2) in [0, 1]
-        of the square input (else None)."""
+        """Tokens (N, rows * cols, C) and, with a pointer, the waypoint estimates (N, K, 2) in
+        [0, 1] of the square input (else None)."""
         if self.film is not None and text is None:
             raise ValueError("This ConvImageEncoder is text-conditioned (FiLM): pass the pooled instruction embedding.")
         coordinates = self.coordinates.to(images.dtype).expand(len(images), -1, -1, -1)
@@ -129,8 +134,8 @@ class ConvImageEncoder(nn.Module):
             features = self.activation(features)
         pointer = None
         if self.pointer_head is not None:
-            weights = self.pointer_head(features).flatten(1).softmax(dim=1)  # (N, rows * cols)
-            pointer = weights @ self.cell_centres.to(weights.dtype)
+            weights = self.pointer_head(features).flatten(2).softmax(dim=-1)  # (N, K, rows * cols)
+            pointer = weights @ self.cell_centres.to(weights.dtype)  # (N, K, 2)
         return features.flatten(2).transpose(1, 2), pointer  # (N, rows * cols, C)
 
 
