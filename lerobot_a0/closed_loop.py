@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_a0.configuration_a0 import A0_PRESETS
-from lerobot_a0.sim.config import ROBOT_NAMES, TASK_NAMES
+from lerobot_a0.data.contract import ACTION, OBSERVATION_PREFIX, STATE, image_key
+from lerobot_a0.sim.config import CAMERA, ROBOT_NAMES, TASK_NAMES
 
 logger = logging.getLogger(__name__)
 
@@ -60,6 +61,7 @@ class Settings:
     # first-frame grounding in every variant measured (docs/closed_loop.md), so it is opt-in.
     finetune_steps: int = 0
     episodes: int = 50  # evaluation episodes per cell (seeds eval_seed...)
+    baseline_episodes: int | None = None  # per diffusion / ACT cell (None: episodes)
     eval_seed: int = 1000
     grounding_scenes: int = 50  # first frames per task for the grounding metric
     frame_size: int = 64  # frames are stored at the model's input size
@@ -76,6 +78,8 @@ class Settings:
         for name in ("demo_seeds", "pointing_scenes", "pointing_steps", "episodes", "grounding_scenes"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}.")
+        if self.baseline_episodes is not None and self.baseline_episodes < 1:
+            raise ValueError(f"baseline_episodes must be >= 1 (or None: episodes), got {self.baseline_episodes}.")
         if self.finetune_steps < 0:
             raise ValueError(f"finetune_steps must be >= 0, got {self.finetune_steps}.")
         if "a0_both_robots" in self.columns and self.finetune_steps == 0:
@@ -203,7 +207,7 @@ def write_pointing(settings: Settings, output: Path) -> dict:
     return {"episodes": info["total_episodes"]}
 
 
-BASELINE_KEYS = ("observation.images.front", "observation.state", "action")
+BASELINE_KEYS = (image_key(CAMERA), STATE, ACTION)
 
 
 def baseline_dataset(source: Path, output: Path) -> dict:
@@ -225,7 +229,7 @@ def only_keys(source: Path, keep: tuple[str, ...], output: Path):
     if output.exists():
         shutil.rmtree(output)
     dataset = LeRobotDataset(f"lerobot_a0/{source.name}", root=source)
-    extra = [k for k in dataset.meta.features if k not in keep and k.startswith(("observation.", "action"))]
+    extra = [k for k in dataset.meta.features if k not in keep and k.startswith((OBSERVATION_PREFIX, ACTION))]
     return remove_feature(dataset, extra, output_dir=output, repo_id=f"lerobot_a0/{output.name}"), extra
 
 
@@ -367,11 +371,14 @@ def evaluate_cell(settings: Settings, column: str, robot: str, task: str, checkp
     output = settings.work_dir / "eval" / column / robot / task
     if output.exists():
         shutil.rmtree(output)
+    episodes = settings.episodes
+    if column in ("diffusion", "act") and settings.baseline_episodes is not None:
+        episodes = settings.baseline_episodes
     common = [
         f"--env.task={task}",
         f"--env.robot={robot}",
         f"--env.episode_length={settings.episode_length}",
-        f"--eval.n_episodes={settings.episodes}",
+        f"--eval.n_episodes={episodes}",
         "--eval.batch_size=1",
         "--eval.use_async_envs=false",
         "--policy.device=cpu",
@@ -787,6 +794,12 @@ def main(argv: list[str] | None = None) -> int:
         "batch_size",
     ):
         parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(defaults, name))
+    parser.add_argument(
+        "--baseline-episodes",
+        type=int,
+        default=None,
+        help="evaluation episodes per diffusion / ACT cell (default: --episodes)",
+    )
     parser.add_argument(
         "--baseline-budget-s",
         type=float,

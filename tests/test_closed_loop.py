@@ -90,6 +90,28 @@ def test_settings_are_checked():
         Settings(work_dir=Path("x"), episodes=0)
     with pytest.raises(ValueError, match="a0_both_robots column fine-tunes"):
         Settings(work_dir=Path("x"), columns=("a0_both_robots",), finetune_steps=0)
+    with pytest.raises(ValueError, match="baseline_episodes must be >= 1"):
+        Settings(work_dir=Path("x"), baseline_episodes=0)
+
+
+@pytest.mark.parametrize(("column", "expected"), [("a0", 50), ("diffusion", 10), ("act", 10)])
+def test_baseline_cells_can_run_fewer_episodes(tmp_path, monkeypatch, column, expected):
+    from lerobot_a0 import closed_loop
+
+    def fake_lerobot_eval(command, log):
+        episodes = int(next(a for a in command if a.startswith("--eval.n_episodes=")).split("=")[1])
+        output = Path(next(a for a in command if a.startswith("--output_dir=")).split("=", 1)[1])
+        output.mkdir(parents=True)
+        info = {"per_task": [{"metrics": {"successes": [True] + [False] * (episodes - 1)}}],
+                "overall": {"eval_ep_s": 1.0}}
+        (output / "eval_info.json").write_text(json.dumps(info))
+        return ""
+
+    monkeypatch.setattr(closed_loop, "_run", fake_lerobot_eval)
+    settings = Settings(work_dir=tmp_path, baseline_episodes=10)
+    cell = closed_loop.evaluate_cell(settings, column, "panda", "press_button", str(tmp_path / "ckpt"))
+    assert len(cell["successes"]) == expected and cell["success_rate"] == pytest.approx(1 / expected)
+    assert min(cell["successes"]) == "1000"
 
 
 @pytest.mark.slow
