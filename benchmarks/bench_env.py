@@ -19,7 +19,9 @@ from lerobot_a0.sim.env import A0TabletopEnv
 
 
 def bench(task: str, robot: str, obs_mode: str, steps: int, size: int) -> tuple[float, float]:
-    env = A0TabletopEnv(task=task, robot=robot, obs_mode=obs_mode, observation_height=size, observation_width=size)
+    env = A0TabletopEnv(
+        task=task, robot=robot, obs_mode=obs_mode, observation_height=size, observation_width=size
+    )
     env.reset(seed=0)  # the first reset also creates the GL context; time a warm one
     start = time.perf_counter()
     env.reset(seed=2)
@@ -35,7 +37,9 @@ def bench(task: str, robot: str, obs_mode: str, steps: int, size: int) -> tuple[
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--size", type=int, default=224)
     parser.add_argument("--robots", default="panda,kinova_gen3")
@@ -45,7 +49,9 @@ def main() -> None:
     print(f"{'robot':12s} {'task':13s} " + " ".join(f"{h:>14s}" for h in header))
     for robot in args.robots.split(","):
         for task in args.tasks.split(","):
-            rates = {mode: bench(task, robot, mode, args.steps, args.size) for mode in ("state", "rgb", "rgbd")}
+            rates = {
+                mode: bench(task, robot, mode, args.steps, args.size) for mode in ("state", "rgb", "rgbd")
+            }
             values = [rates["state"][0], rates["rgb"][0], rates["rgbd"][0]]
             cells = " ".join(f"{v:14.1f}" for v in values) + f" {rates['rgbd'][1]:14.3f}"
             print(f"{robot:12s} {task:13s} {cells}", flush=True)

@@ -20,18 +20,23 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def main() -> None:
+    from lerobot_a0.robots import available_robots
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ScriptedExpert
-    from lerobot_a0.sim.robots import available_robots
     from lerobot_a0.sim.tasks import available_tasks
 
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--robots", nargs="+", default=available_robots())
     parser.add_argument("--tasks", nargs="+", default=available_tasks())
     args = parser.parse_args()
 
-    print("| robot | task | plans | ms per plan (median) | ms per plan (max) | actions per plan | IK ms per action |")
+    print(
+        "| robot | task | plans | ms per plan (median) | ms per plan (max) | actions per plan | IK ms per "
+        "action |"
+    )
     print("|---|---|---|---|---|---|---|")
     for robot in args.robots:
         for task in args.tasks:
@@ -50,8 +55,11 @@ def main() -> None:
                 kinematics.follow(observation["agent_pos"][:7].astype(np.float64), poses, 1.0 / env.fps)
                 ik_ms.append(1e3 * (time.perf_counter() - start) / len(poses))
             env.close()
-            print(f"| {robot} | {task} | {len(plan_ms)} | {np.median(plan_ms):.0f} | {np.max(plan_ms):.0f} | "
-                  f"{np.mean(steps):.0f} | {np.mean(ik_ms):.2f} |", flush=True)
+            print(
+                f"| {robot} | {task} | {len(plan_ms)} | {np.median(plan_ms):.0f} | {np.max(plan_ms):.0f} | "
+                f"{np.mean(steps):.0f} | {np.mean(ik_ms):.2f} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -41,14 +41,27 @@ def paper_shaped_encoders():
     from lerobot_a0.model.text import FrozenTextEncoder, packaged_minilm_path
     from lerobot_a0.model.vision import SiglipImageEncoder
 
-    siglip = SiglipVisionModel(SiglipVisionConfig(
-        hidden_size=1152, intermediate_size=4304, num_hidden_layers=27, num_attention_heads=16,
-        image_size=384, patch_size=14,
-    ))
-    qwen_shaped = Qwen2Model(Qwen2Config(
-        vocab_size=30522, hidden_size=3584, intermediate_size=1024, num_hidden_layers=1,
-        num_attention_heads=28, num_key_value_heads=4, max_position_embeddings=1024,
-    ))
+    siglip = SiglipVisionModel(
+        SiglipVisionConfig(
+            hidden_size=1152,
+            intermediate_size=4304,
+            num_hidden_layers=27,
+            num_attention_heads=16,
+            image_size=384,
+            patch_size=14,
+        )
+    )
+    qwen_shaped = Qwen2Model(
+        Qwen2Config(
+            vocab_size=30522,
+            hidden_size=3584,
+            intermediate_size=1024,
+            num_hidden_layers=1,
+            num_attention_heads=28,
+            num_key_value_heads=4,
+            max_position_embeddings=1024,
+        )
+    )
     tokenizer = AutoTokenizer.from_pretrained(packaged_minilm_path())
     return SiglipImageEncoder.from_model(siglip), FrozenTextEncoder.from_parts(tokenizer, qwen_shaped)
 
@@ -71,7 +84,9 @@ def latency(policy, height: int, width: int, repeats: int) -> tuple[float, float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--skip-170m", action="store_true", help="only a0_tiny (the 170M run needs ~3 GB and minutes)")
+    parser.add_argument(
+        "--skip-170m", action="store_true", help="only a0_tiny (the 170M run needs ~3 GB and minutes)"
+    )
     args = parser.parse_args()
 
     from lerobot_a0.configuration_a0 import A0_PRESETS, A0Config
@@ -86,25 +101,37 @@ def main() -> None:
     torch.manual_seed(0)
     tiny = A0Policy(A0Config.from_preset("a0_tiny", device="cpu", input_features=policy_features(64, 64)))
     median, best = latency(tiny, 64, 64, args.repeats)
-    print(f"a0_tiny  one prediction ({tiny.config.num_inference_steps} solver steps): "
-          f"median {median * 1e3:.1f} ms, best {best * 1e3:.1f} ms")
+    print(
+        f"a0_tiny  one prediction ({tiny.config.num_inference_steps} solver steps): median "
+        f"{median * 1e3:.1f} ms, best {best * 1e3:.1f} ms"
+    )
 
     if not args.skip_170m:
         image_encoder, text_encoder = paper_shaped_encoders()
         config = A0Config.from_preset(
-            "a0_170m", device="cpu", encoder_dtype="float32", dtype="float32", input_features=policy_features(480, 640)
+            "a0_170m",
+            device="cpu",
+            encoder_dtype="float32",
+            dtype="float32",
+            input_features=policy_features(480, 640),
         )
         policy = A0Policy(config, image_encoder=image_encoder, text_encoder=text_encoder)
         median, best = latency(policy, 480, 640, args.repeats)
-        print(f"a0_170m  one prediction ({config.num_inference_steps} solver steps, 640x480 frames, SigLIP on both "
-              f"frames included): median {median:.2f} s, best {best:.2f} s")
-        tokens = policy._conditioning(torch.rand(1, 3, 480, 640), torch.rand(1, 3, 480, 640), ["push the red square"])
+        print(
+            f"a0_170m  one prediction ({config.num_inference_steps} solver steps, 640x480 frames, SigLIP on "
+            f"both frames included): median {median:.2f} s, best {best:.2f} s"
+        )
+        tokens = policy._conditioning(
+            torch.rand(1, 3, 480, 640), torch.rand(1, 3, 480, 640), ["push the red square"]
+        )
         start = time.perf_counter()
         for _ in range(args.repeats):
             with torch.no_grad():
                 policy.sample_waypoints(tokens)
-        print(f"a0_170m  transformer only (5 solver steps on cached encoder tokens): "
-              f"{(time.perf_counter() - start) / args.repeats * 1e3:.0f} ms")
+        print(
+            "a0_170m  transformer only (5 solver steps on cached encoder tokens): "
+            f"{(time.perf_counter() - start) / args.repeats * 1e3:.0f} ms"
+        )
 
 
 if __name__ == "__main__":

@@ -20,12 +20,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def main() -> None:
+    from lerobot_a0.robots import available_robots
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ScriptedExpert
     from lerobot_a0.sim.tasks import available_tasks
-    from lerobot_a0.sim.robots import available_robots
 
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--tasks", nargs="+", default=available_tasks(), choices=available_tasks())
     parser.add_argument("--robots", nargs="+", default=available_robots(), choices=available_robots())
     parser.add_argument("--seeds", type=int, default=50, help="seeds 0..N-1 per task and robot")
@@ -44,18 +46,30 @@ def main() -> None:
                 successes += rollout.success
                 steps.append(rollout.steps)
                 if not rollout.success:
-                    reason = rollout.failure or ", ".join(f"{k}={v:.3g}" for k, v in rollout.info.items() if k != "is_success")
+                    reason = rollout.failure or ", ".join(
+                        f"{k}={v:.3g}" for k, v in rollout.info.items() if k != "is_success"
+                    )
                     failures.append(f"{task} / {robot} / seed {seed}: {reason}")
             env.close()
-            rows.append({"task": task, "robot": robot, "episodes": args.seeds, "successes": successes,
-                         "success_rate": successes / args.seeds, "mean_steps": sum(steps) / len(steps),
-                         "seconds": time.perf_counter() - start})
+            rows.append(
+                {
+                    "task": task,
+                    "robot": robot,
+                    "episodes": args.seeds,
+                    "successes": successes,
+                    "success_rate": successes / args.seeds,
+                    "mean_steps": sum(steps) / len(steps),
+                    "seconds": time.perf_counter() - start,
+                }
+            )
             print(f"{task:13s} {robot:12s} {successes}/{args.seeds}", flush=True)
 
     print("\n| task | robot | success | mean steps | wall time (s) |\n|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['task']} | {r['robot']} | {r['successes']}/{r['episodes']} ({100 * r['success_rate']:.0f}%) | "
-              f"{r['mean_steps']:.0f} | {r['seconds']:.0f} |")
+        print(
+            f"| {r['task']} | {r['robot']} | {r['successes']}/{r['episodes']} "
+            f"({100 * r['success_rate']:.0f}%) | {r['mean_steps']:.0f} | {r['seconds']:.0f} |"
+        )
     if failures:
         print("\nFailed episodes:")
         print("\n".join(f"- {f}" for f in failures))

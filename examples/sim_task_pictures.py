@@ -17,7 +17,7 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-COLOURS = [(255, 60, 60), (255, 160, 40), (250, 230, 50), (80, 220, 90), (70, 170, 255)]
+COLORS = [(255, 60, 60), (255, 160, 40), (250, 230, 50), (80, 220, 90), (70, 170, 255)]
 
 
 def draw_waypoints(image: np.ndarray, waypoints_uv: np.ndarray):
@@ -32,11 +32,13 @@ def draw_waypoints(image: np.ndarray, waypoints_uv: np.ndarray):
     draw.line(points, fill=(255, 255, 255), width=int(2 * scale))
     for index, (x, y) in enumerate(points):
         radius = (6 if index == 0 else 4) * scale
-        colour = COLOURS[min(index, len(COLOURS) - 1)]
-        draw.ellipse([x - radius, y - radius, x + radius, y + radius], fill=colour, outline=(0, 0, 0))
+        color = COLORS[min(index, len(COLORS) - 1)]
+        draw.ellipse([x - radius, y - radius, x + radius, y + radius], fill=color, outline=(0, 0, 0))
         if index == 0:
             ring = radius + 3 * scale
-            draw.ellipse([x - ring, y - ring, x + ring, y + ring], outline=(255, 255, 255), width=int(2 * scale))
+            draw.ellipse(
+                [x - ring, y - ring, x + ring, y + ring], outline=(255, 255, 255), width=int(2 * scale)
+            )
         else:
             draw.text((x + radius + 1, y - radius - 1), str(index), fill=(255, 255, 255))
     return picture
@@ -45,12 +47,14 @@ def draw_waypoints(image: np.ndarray, waypoints_uv: np.ndarray):
 def main() -> None:
     from PIL import Image, ImageDraw
 
+    from lerobot_a0.robots import available_robots
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ground_truth_waypoints
-    from lerobot_a0.sim.robots import available_robots
     from lerobot_a0.sim.tasks import available_tasks
 
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--output", default="pictures")
     parser.add_argument("--robot", default="panda", choices=available_robots())
     parser.add_argument("--seed", type=int, default=0)
@@ -61,7 +65,9 @@ def main() -> None:
     output.mkdir(parents=True, exist_ok=True)
     tiles = []
     for task in available_tasks():
-        env = A0TabletopEnv(task=task, robot=args.robot, observation_height=args.size, observation_width=args.size)
+        env = A0TabletopEnv(
+            task=task, robot=args.robot, observation_height=args.size, observation_width=args.size
+        )
         observation, _ = env.reset(seed=args.seed)
         picture = draw_waypoints(observation["pixels"]["front"], ground_truth_waypoints(env))
         ImageDraw.Draw(picture).text((6, 6), env.task_description, fill=(255, 255, 255))

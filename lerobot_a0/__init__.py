@@ -1,10 +1,13 @@
 """lerobot-a0: A0, the affordance-aware hierarchical manipulation model, as a LeRobot plugin.
 
-Importing the package registers the ``a0`` policy type (and, once present, the ``a0_tabletop``
-environment) with LeRobot.
+Importing the package registers with LeRobot the ``a0`` policy type, the ``a0_oracle`` policy type
+(the planner fed ground-truth waypoints), and the ``a0_tabletop`` / ``a0_tabletop_oracle`` envs.
 """
 
 __version__ = "0.1.0"
-from . import configuration_a0  # registers policy type "a0"
-from . import sim  # registers env type "a0_tabletop" and gym id "lerobot_a0/A0Tabletop-v0"
-from .sim import experts  # registers env type "a0_tabletop_oracle" and policy type "a0_oracle"
+from . import (
+    configuration_a0,  # registers policy type "a0"
+    configuration_oracle,  # registers policy type "a0_oracle"
+    sim,  # registers env type "a0_tabletop" and gym id "lerobot_a0/A0Tabletop-v0"
+)
+from .sim import experts  # registers env type "a0_tabletop_oracle"

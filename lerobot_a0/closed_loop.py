@@ -79,13 +79,15 @@ class Settings:
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}.")
         if self.baseline_episodes is not None and self.baseline_episodes < 1:
-            raise ValueError(f"baseline_episodes must be >= 1 (or None: episodes), got {self.baseline_episodes}.")
+            raise ValueError(
+                f"baseline_episodes must be >= 1 (or None: episodes), got {self.baseline_episodes}."
+            )
         if self.finetune_steps < 0:
             raise ValueError(f"finetune_steps must be >= 0, got {self.finetune_steps}.")
         if "a0_both_robots" in self.columns and self.finetune_steps == 0:
             raise ValueError(
-                "The a0_both_robots column fine-tunes on both robots' demonstrations: give "
-                "--finetune-steps > 0 (e.g. 1500) or leave the column out."
+                "The a0_both_robots column fine-tunes on both robots' demonstrations: give --finetune-steps "
+                "> 0 (e.g. 1500) or leave the column out."
             )
 
 
@@ -483,7 +485,7 @@ def replay_episode(
         start_position = env.data.xpos[body].copy()
         policy.reset()
         frames, first_failure, waypoints = [], None, None
-        for step in range(episode_length):
+        for _ in range(episode_length):
             if keep_frames:
                 frames.append(env.render().copy())
             batch = preprocess_observation(_as_batch_of_one(observation))  # as from a vector env

@@ -3,17 +3,20 @@
 A0 learns no actions: it predicts T 2-D waypoints (the contact point, then the post-contact
 trajectory) in normalised (u, v) of the camera image, from the current and a previous frame and the
 instruction. Actions come from a planner (``planner`` / ``planner_kwargs``) that `A0Policy` calls.
-Presets: ``configs/a0_1b.json``, ``configs/a0_170m.json`` and ``configs/a0_tiny.json``.
+Presets: `A0_PRESETS`, written to ``configs/a0_1b.json``, ``configs/a0_170m.json`` and
+``configs/a0_tiny.json`` by ``python configs/regenerate.py``.
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig, DiffuserSchedulerConfig
 
-from .data.contract import IMAGES_PREFIX, WAYPOINTS, WAYPOINTS_MASK, previous_image_key
+from .data.contract import DEFAULT_NUM_WAYPOINTS, IMAGES_PREFIX, WAYPOINTS, WAYPOINTS_MASK, previous_image_key
 
 VISION_ENCODERS = ("conv", "siglip")
 PREVIOUS_FRAME_SOURCES = ("delta", "stored")
@@ -48,11 +51,17 @@ _PAPER_POLICY = {
 }
 _PAPER_TRAINING = {"batch_size": 100, "steps": 160000, "num_workers": 8, "log_freq": 100, "save_freq": 2000}
 
-# The presets of configs/<name>.json (a test keeps the two identical): the policy settings and the
-# lerobot-train settings that go with them.
+# The one source of configs/<name>.json (`write_preset_configs`; a test checks the committed files):
+# the policy settings and the lerobot-train settings that go with them.
 A0_PRESETS: dict[str, dict[str, dict]] = {
-    "a0_1b": {"policy": {**_PAPER_POLICY, "hidden_size": 2048, "depth": 28, "num_heads": 32}, "training": _PAPER_TRAINING},
-    "a0_170m": {"policy": {**_PAPER_POLICY, "hidden_size": 1024, "depth": 14, "num_heads": 32}, "training": _PAPER_TRAINING},
+    "a0_1b": {
+        "policy": {**_PAPER_POLICY, "hidden_size": 2048, "depth": 28, "num_heads": 32},
+        "training": _PAPER_TRAINING,
+    },
+    "a0_170m": {
+        "policy": {**_PAPER_POLICY, "hidden_size": 1024, "depth": 14, "num_heads": 32},
+        "training": _PAPER_TRAINING,
+    },
     "a0_tiny": {
         "policy": {
             "device": "cpu",
@@ -91,12 +100,32 @@ def _preset(name: str) -> dict:
     if name not in A0_PRESETS:
         raise ValueError(f"Unknown A0 preset {name!r}; available: {sorted(A0_PRESETS)}.")
     return A0_PRESETS[name]
+
+
+def preset_config_file(name: str) -> dict:
+    """The lerobot-train config file of a preset: the policy (with its type) and the training settings."""
+    preset = _preset(name)
+    return {"policy": {"type": "a0", **preset["policy"]}, **preset["training"]}
+
+
+def write_preset_configs(folder: str | Path) -> list[Path]:
+    """Write ``<folder>/<preset>.json`` for every preset (what ``lerobot-train --config_path`` reads)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name in A0_PRESETS:
+        path = folder / f"{name}.json"
+        path.write_text(json.dumps(preset_config_file(name), indent=4) + "\n")
+        paths.append(path)
+    return paths
+
+
 PREDICTION_TYPES = ("sample", "epsilon", "v_prediction")
 
 
 def identity_normalization() -> dict[str, NormalizationMode]:
     """Every feature type left raw (A0 and its planners read images in [0, 1] and raw states)."""
-    return {kind: NormalizationMode.IDENTITY for kind in ("VISUAL", "STATE", "ENV", "ACTION")}
+    return dict.fromkeys(("VISUAL", "STATE", "ENV", "ACTION"), NormalizationMode.IDENTITY)
 
 
 @PreTrainedConfig.register_subclass("a0")
@@ -172,7 +201,7 @@ class A0Config(PreTrainedConfig):
 
     # Inputs
     camera: str | None = None
-    num_waypoints: int = 5
+    num_waypoints: int = DEFAULT_NUM_WAYPOINTS
     history_stride: int = 4
     previous_frame_source: str = "delta"
     use_position_offset_attention: bool = True
@@ -249,22 +278,30 @@ class A0Config(PreTrainedConfig):
         if self.history_stride < 1:
             problems.append(f"history_stride must be >= 1 (frames back), got {self.history_stride}")
         if not 0.0 <= self.previous_frame_blank_prob <= 1.0:
-            problems.append(f"previous_frame_blank_prob must be in [0, 1], got {self.previous_frame_blank_prob}")
+            problems.append(
+                f"previous_frame_blank_prob must be in [0, 1], got {self.previous_frame_blank_prob}"
+            )
         if not 0.0 <= self.previous_frame_drop_prob <= 1.0 - self.previous_frame_blank_prob:
             problems.append(
                 f"previous_frame_drop_prob must be in [0, 1 - previous_frame_blank_prob], got "
-                f"{self.previous_frame_drop_prob} with previous_frame_blank_prob {self.previous_frame_blank_prob}"
+                f"{self.previous_frame_drop_prob} with previous_frame_blank_prob "
+                f"{self.previous_frame_blank_prob}"
             )
         for name in ("augment_crop_prob", "augment_rotation_prob"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 problems.append(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if not 0.0 < self.augment_crop_scale <= 1.0:
-            problems.append(f"augment_crop_scale must be in (0, 1] (a share of the frame), got {self.augment_crop_scale}")
+            problems.append(
+                f"augment_crop_scale must be in (0, 1] (a share of the frame), got {self.augment_crop_scale}"
+            )
         if not 0.0 <= self.augment_max_rotation_degrees <= 180.0:
-            problems.append(f"augment_max_rotation_degrees must be in [0, 180], got {self.augment_max_rotation_degrees}")
+            problems.append(
+                f"augment_max_rotation_degrees must be in [0, 180], got {self.augment_max_rotation_degrees}"
+            )
         if self.previous_frame_source not in PREVIOUS_FRAME_SOURCES:
             problems.append(
-                f"previous_frame_source must be one of {PREVIOUS_FRAME_SOURCES}, got {self.previous_frame_source!r}"
+                f"previous_frame_source must be one of {PREVIOUS_FRAME_SOURCES}, got "
+                f"{self.previous_frame_source!r}"
             )
         if self.vision_encoder not in VISION_ENCODERS:
             problems.append(f"vision_encoder must be one of {VISION_ENCODERS}, got {self.vision_encoder!r}")
@@ -273,20 +310,26 @@ class A0Config(PreTrainedConfig):
         if self.contact_pointer and not self.conv_text_film:
             problems.append("contact_pointer reads text-modulated conv features: set conv_text_film=true too")
         if self.contact_pointer_loss_weight < 0:
-            problems.append(f"contact_pointer_loss_weight must be >= 0, got {self.contact_pointer_loss_weight}")
+            problems.append(
+                f"contact_pointer_loss_weight must be >= 0, got {self.contact_pointer_loss_weight}"
+            )
         if self.pointer_waypoints not in (1, self.num_waypoints):
             problems.append(
-                f"pointer_waypoints must be 1 (the contact point) or num_waypoints={self.num_waypoints}, "
-                f"got {self.pointer_waypoints}"
+                f"pointer_waypoints must be 1 (the contact point) or num_waypoints={self.num_waypoints}, got "
+                f"{self.pointer_waypoints}"
             )
         if self.prediction_type not in PREDICTION_TYPES:
-            problems.append(f"prediction_type must be one of {PREDICTION_TYPES}, got {self.prediction_type!r}")
+            problems.append(
+                f"prediction_type must be one of {PREDICTION_TYPES}, got {self.prediction_type!r}"
+            )
         if self.hidden_size % self.num_heads:
             problems.append(f"hidden_size={self.hidden_size} must be divisible by num_heads={self.num_heads}")
         if self.num_inference_steps < 1:
             problems.append(f"num_inference_steps must be >= 1, got {self.num_inference_steps}")
         if self.contact_point_weight is not None and not 0.0 < self.contact_point_weight < 1.0:
-            problems.append(f"contact_point_weight must be in (0, 1) or None, got {self.contact_point_weight}")
+            problems.append(
+                f"contact_point_weight must be in (0, 1) or None, got {self.contact_point_weight}"
+            )
         for name in ("encoder_dtype", "dtype"):
             if getattr(self, name) not in ("float32", "bfloat16", "float16"):
                 problems.append(f"{name} must be float32, bfloat16 or float16, got {getattr(self, name)!r}")
@@ -325,8 +368,8 @@ class A0Config(PreTrainedConfig):
     def validate_features(self) -> None:
         if not self.image_features:
             raise ValueError(
-                "A0 needs a camera: no observation.images.<camera> feature among the inputs. "
-                "Train on a dataset in the A0 data contract (lerobot_a0.data.waypoint_features)."
+                "A0 needs a camera: no observation.images.<camera> feature among the inputs. Train on a "
+                "dataset in the A0 data contract (lerobot_a0.data.waypoint_features)."
             )
         if self.camera is not None and self.image_key not in self.image_features:
             raise ValueError(
@@ -336,9 +379,9 @@ class A0Config(PreTrainedConfig):
             previous = previous_image_key(self.image_key)
             if previous not in self.image_features:
                 raise ValueError(
-                    f"previous_frame_source='stored' reads {previous}, which the dataset does not have. Record it "
-                    f"with `--history-stride {self.history_stride}` (lerobot-a0-record / lerobot-a0-pointing) or "
-                    "train with --policy.previous_frame_source=delta."
+                    f"previous_frame_source='stored' reads {previous}, which the dataset does not have. "
+                    f"Record it with `--history-stride {self.history_stride}` (lerobot-a0-record / "
+                    "lerobot-a0-pointing) or train with --policy.previous_frame_source=delta."
                 )
         waypoints = (self.input_features or {}).get(WAYPOINTS)
         if waypoints is not None and tuple(waypoints.shape) != (self.num_waypoints, 2):
@@ -348,7 +391,9 @@ class A0Config(PreTrainedConfig):
             )
         mask = (self.input_features or {}).get(WAYPOINTS_MASK)
         if mask is not None and tuple(mask.shape) != (self.num_waypoints,):
-            raise ValueError(f"{WAYPOINTS_MASK} must have shape ({self.num_waypoints},), got {tuple(mask.shape)}.")
+            raise ValueError(
+                f"{WAYPOINTS_MASK} must have shape ({self.num_waypoints},), got {tuple(mask.shape)}."
+            )
 
     @classmethod
     def from_preset(cls, name: str, **overrides) -> A0Config:

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -41,50 +40,9 @@ from .data.contract import (
     original_image_size,
     record_original_image_size,  # noqa: F401 - re-exported for scripts that imported it from here
 )
-
-TRUE_COLOUR, PREDICTED_COLOUR = (40, 220, 40), (235, 40, 40)
-
-
-# --------------------------------------------------------------------------- metrics
-@dataclass
-class WaypointErrors:
-    """Running sums of waypoint errors in original-image pixels."""
-
-    abs_px_sum: float = 0.0  # sum over supervised waypoints of (|du| W + |dv| H) / 2
-    distance_px_sum: float = 0.0
-    points: int = 0
-    first_abs_px_sum: float = 0.0
-    first_points: int = 0
-
-    def add(self, predicted_uv: np.ndarray, true_uv: np.ndarray, mask: np.ndarray, width: int, height: int) -> None:
-        """Add a batch: predicted / true (B, T, 2) normalised (u, v), mask (B, T) of 0 / 1."""
-        predicted_uv, true_uv = np.asarray(predicted_uv, np.float64), np.asarray(true_uv, np.float64)
-        mask = np.asarray(mask, np.float64)
-        if predicted_uv.shape != true_uv.shape or predicted_uv.shape[:2] != mask.shape or predicted_uv.shape[-1] != 2:
-            raise ValueError(
-                f"Shapes do not match: predicted {predicted_uv.shape}, true {true_uv.shape}, mask {mask.shape}; "
-                "expected (B, T, 2), (B, T, 2) and (B, T)."
-            )
-        delta_px = np.abs(predicted_uv - true_uv) * np.array([width, height], dtype=np.float64)
-        per_point = delta_px.mean(axis=-1)
-        supervised = mask > 0.5
-        self.abs_px_sum += float(per_point[supervised].sum())
-        self.distance_px_sum += float(np.linalg.norm(delta_px, axis=-1)[supervised].sum())
-        self.points += int(supervised.sum())
-        self.first_abs_px_sum += float(per_point[:, 0][supervised[:, 0]].sum())
-        self.first_points += int(supervised[:, 0].sum())
-
-    @property
-    def mae_px(self) -> float:
-        return self.abs_px_sum / self.points if self.points else math.nan
-
-    @property
-    def first_point_mae_px(self) -> float:
-        return self.first_abs_px_sum / self.first_points if self.first_points else math.nan
-
-    @property
-    def mean_distance_px(self) -> float:
-        return self.distance_px_sum / self.points if self.points else math.nan
+from .data.writer import load_split
+from .model.metrics import WaypointErrors
+from .visualization import GridSample, draw_waypoint_grid, frame_to_image
 
 
 @dataclass
@@ -108,6 +66,7 @@ class DatasetResult:
 # --------------------------------------------------------------------------- loading
 def load_checkpoint(path: str | Path, device: str):
     """(policy, preprocessor) from a ``pretrained_model`` folder, on ``device``, in eval mode."""
+    # LeRobot's policy stack loads only when a checkpoint does: `--help` and the metrics stay light.
     from lerobot.policies.factory import make_pre_post_processors
 
     from .modeling_a0 import A0Policy
@@ -123,8 +82,9 @@ def load_checkpoint(path: str | Path, device: str):
     policy.to(device).eval()
     overrides = {"device_processor": {"device": device}}
     if (path / "policy_preprocessor.json").is_file():
-        preprocessor, _ = make_pre_post_processors(policy.config, pretrained_path=str(path),
-                                                   preprocessor_overrides=overrides)
+        preprocessor, _ = make_pre_post_processors(
+            policy.config, pretrained_path=str(path), preprocessor_overrides=overrides
+        )
     else:  # a bare save_pretrained(): A0 normalises nothing, so fresh processors are equivalent
         preprocessor, _ = make_pre_post_processors(policy.config)
     return policy, preprocessor
@@ -132,8 +92,6 @@ def load_checkpoint(path: str | Path, device: str):
 
 def split_episodes(root: Path, split: str) -> tuple[list[int] | None, str | None]:
     """Episode indices of ``split`` (None = all) and a note when the dataset records no split."""
-    from .data.writer import load_split
-
     if split == "all":
         return None, None
     try:
@@ -154,8 +112,8 @@ def dataset_camera(features: Mapping[str, dict], policy_key: str, camera: str | 
     if len(cameras) == 1:
         return IMAGES_PREFIX + cameras[0]
     raise ValueError(
-        f"The policy reads {policy_key!r}, which this dataset lacks; it has cameras {cameras}. "
-        "Choose one with --camera."
+        f"The policy reads {policy_key!r}, which this dataset lacks; it has cameras {cameras}. Choose one "
+        "with --camera."
     )
 
 
@@ -167,15 +125,6 @@ def _frame_indices(num_frames: int, frame_stride: int, max_frames: int | None) -
 
 
 # --------------------------------------------------------------------------- evaluation
-@dataclass
-class GridSample:
-    image: np.ndarray  # uint8 H x W x 3
-    predicted: np.ndarray  # (T, 2) normalised
-    true: np.ndarray
-    mask: np.ndarray
-    task: str
-
-
 @dataclass
 class EvaluationSplit:
     """One dataset's frames to evaluate and how to read them for a given policy."""
@@ -190,8 +139,15 @@ class EvaluationSplit:
     notes: list[str]
 
 
-def open_split(config, root: str | Path, *, name: str, split: str = "test", camera: str | None = None,
-               original_size: tuple[int, int] | None = None) -> EvaluationSplit:
+def open_split(
+    config,
+    root: str | Path,
+    *,
+    name: str,
+    split: str = "test",
+    camera: str | None = None,
+    original_size: tuple[int, int] | None = None,
+) -> EvaluationSplit:
     """Check that a dataset fits the policy and open its split, with the previous frame ``history_stride``
     frames back (LeRobot delta timestamps, as in training)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
@@ -205,8 +161,8 @@ def open_split(config, root: str | Path, *, name: str, split: str = "test", came
             raise ValueError(f"{root} has no {key!r}: it is not a dataset in the A0 data contract.")
     if tuple(meta.features[WAYPOINTS]["shape"]) != (config.num_waypoints, 2):
         raise ValueError(
-            f"{root} labels {tuple(meta.features[WAYPOINTS]['shape'])[0]} waypoints per frame, the checkpoint "
-            f"predicts {config.num_waypoints}."
+            f"{root} labels {tuple(meta.features[WAYPOINTS]['shape'])[0]} waypoints per frame, the "
+            f"checkpoint predicts {config.num_waypoints}."
         )
     source_key = dataset_camera(meta.features, config.image_key, camera)
     (width, height), size_source = original_image_size(meta.features, source_key)
@@ -223,8 +179,16 @@ def open_split(config, root: str | Path, *, name: str, split: str = "test", came
     if config.observation_delta_indices:
         delta = {source_key: [i / meta.fps for i in config.observation_delta_indices]}
     dataset = LeRobotDataset(f"local/{name}", root=root, episodes=episodes, delta_timestamps=delta)
-    return EvaluationSplit(dataset, source_key, width, height, size_source, split if episodes is not None else "all",
-                           len(episodes) if episodes is not None else meta.total_episodes, notes)
+    return EvaluationSplit(
+        dataset,
+        source_key,
+        width,
+        height,
+        size_source,
+        split if episodes is not None else "all",
+        len(episodes) if episodes is not None else meta.total_episodes,
+        notes,
+    )
 
 
 def _stretch(images, height_width: tuple[int, int]):
@@ -234,8 +198,9 @@ def _stretch(images, height_width: tuple[int, int]):
     if tuple(images.shape[-2:]) == height_width:
         return images
     flat = images.reshape(-1, *images.shape[-3:])
-    flat = torch.nn.functional.interpolate(flat, size=height_width, mode="bilinear", antialias=True,
-                                           align_corners=False)
+    flat = torch.nn.functional.interpolate(
+        flat, size=height_width, mode="bilinear", antialias=True, align_corners=False
+    )
     return flat.reshape(*images.shape[:-2], *height_width)
 
 
@@ -273,11 +238,15 @@ def evaluate_dataset(
     errors, grid = WaypointErrors(), []
     generator = torch.Generator().manual_seed(seed)
     device = next(policy.parameters()).device
-    loader = torch.utils.data.DataLoader(torch.utils.data.Subset(opened.dataset, indices), batch_size=batch_size,
-                                         shuffle=False, num_workers=0)
+    loader = torch.utils.data.DataLoader(
+        torch.utils.data.Subset(opened.dataset, indices), batch_size=batch_size, shuffle=False, num_workers=0
+    )
     position = 0
     for raw in tqdm(loader, desc=f"evaluating {name}", unit="batch", disable=not progress):
-        batch = {config.image_key: _stretch(raw[key].float(), tuple(config.image_shape[1:])), TASK: list(raw[TASK])}
+        batch = {
+            config.image_key: _stretch(raw[key].float(), tuple(config.image_shape[1:])),
+            TASK: list(raw[TASK]),
+        }
         if f"{key}_is_pad" in raw:
             batch[f"{config.image_key}_is_pad"] = raw[f"{key}_is_pad"]
         noise = torch.randn((len(raw[TASK]), config.num_waypoints, 2), generator=generator).to(device)
@@ -287,65 +256,39 @@ def evaluate_dataset(
         for i in range(len(predicted)):
             if position + i in grid_at:
                 current = raw[key][i, -1] if raw[key].ndim == 5 else raw[key][i]
-                frame = (current.permute(1, 2, 0).numpy() * 255).round().clip(0, 255).astype(np.uint8)
-                grid.append(GridSample(frame, predicted[i], true[i], mask[i], raw[TASK][i]))
+                grid.append(GridSample(frame_to_image(current), predicted[i], true[i], mask[i], raw[TASK][i]))
         position += len(predicted)
 
     result = DatasetResult(
-        name=name, root=str(root), split=opened.split, episodes=opened.episodes, frames=len(indices),
-        supervised_points=errors.points, original_width=opened.width, original_height=opened.height,
-        original_size_source=opened.size_source, mae_px=errors.mae_px, first_point_mae_px=errors.first_point_mae_px,
-        mean_distance_px=errors.mean_distance_px, notes=opened.notes,
+        name=name,
+        root=str(root),
+        split=opened.split,
+        episodes=opened.episodes,
+        frames=len(indices),
+        supervised_points=errors.points,
+        original_width=opened.width,
+        original_height=opened.height,
+        original_size_source=opened.size_source,
+        mae_px=errors.mae_px,
+        first_point_mae_px=errors.first_point_mae_px,
+        mean_distance_px=errors.mean_distance_px,
+        notes=opened.notes,
     )
     return result, grid
 
 
-# --------------------------------------------------------------------------- drawing
-def draw_waypoint_grid(samples: Sequence[GridSample], path: str | Path, *, tile: int = 224, columns: int = 4) -> Path:
-    """A PNG grid of frames with true (green) and predicted (red) waypoints; larger dot = contact point."""
-    from PIL import Image, ImageDraw
-
-    if not samples:
-        raise ValueError("No samples to draw.")
-    columns = min(columns, len(samples))
-    rows = math.ceil(len(samples) / columns)
-    caption = 14
-    sheet = Image.new("RGB", (columns * tile, rows * (tile + caption)), (255, 255, 255))
-    for n, sample in enumerate(samples):
-        height, width = sample.image.shape[:2]
-        scale = tile / max(width, height)
-        size = (max(1, round(width * scale)), max(1, round(height * scale)))
-        image = Image.fromarray(sample.image).resize(size, Image.Resampling.BILINEAR)
-        canvas = Image.new("RGB", (tile, tile), (0, 0, 0))
-        canvas.paste(image, (0, 0))
-        draw = ImageDraw.Draw(canvas)
-        everything = np.ones(len(sample.predicted), dtype=bool)
-        for points, colour, drawn in ((sample.true, TRUE_COLOUR, sample.mask > 0.5),
-                                      (sample.predicted, PREDICTED_COLOUR, everything)):
-            xy = [(float(u) * size[0], float(v) * size[1]) for (u, v), keep in zip(points, drawn, strict=True) if keep]
-            if len(xy) > 1:
-                draw.line(xy, fill=colour, width=2)
-            for k, (x, y) in enumerate(xy):
-                r = 5 if k == 0 else 3
-                draw.ellipse((x - r, y - r, x + r, y + r), fill=colour, outline=(0, 0, 0))
-        x0, y0 = (n % columns) * tile, (n // columns) * (tile + caption)
-        sheet.paste(canvas, (x0, y0))
-        ImageDraw.Draw(sheet).text((x0 + 2, y0 + tile), sample.task[:40], fill=(0, 0, 0))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    sheet.save(path)
-    return path
-
-
 # --------------------------------------------------------------------------- report
 def format_table(results: Sequence[DatasetResult]) -> str:
-    header = f"{'dataset':<20} {'split':<5} {'episodes':>8} {'frames':>7} {'MAE px':>8} {'first-pt MAE px':>15} " \
-             f"{'L2 px':>7}  original"
+    header = (
+        f"{'dataset':<20} {'split':<5} {'episodes':>8} {'frames':>7} {'MAE px':>8} {'first-pt MAE px':>15} "
+        f"{'L2 px':>7}  original"
+    )
     lines = [header, "-" * len(header)]
     for r in results:
         lines.append(
             f"{r.name[:20]:<20} {r.split:<5} {r.episodes:>8} {r.frames:>7} {r.mae_px:>8.2f} "
-            f"{r.first_point_mae_px:>15.2f} {r.mean_distance_px:>7.2f}  {r.original_width}x{r.original_height}"
+            f"{r.first_point_mae_px:>15.2f} {r.mean_distance_px:>7.2f}  "
+            f"{r.original_width}x{r.original_height}"
         )
     return "\n".join(lines)
 
@@ -364,25 +307,58 @@ def _named_datasets(values: Sequence[str]) -> list[tuple[str, Path]]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lerobot-a0-eval", description=__doc__.splitlines()[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--checkpoint", type=Path, required=True, help="pretrained_model folder of an A0 checkpoint")
-    parser.add_argument("--dataset", nargs="+", required=True, metavar="[NAME=]PATH",
-                        help="converted dataset folders (LeRobot v3, A0 data contract)")
-    parser.add_argument("--split", choices=("test", "train", "all"), default="test",
-                        help="episodes to evaluate (default: test; datasets without a recorded split use all)")
-    parser.add_argument("--output-dir", type=Path, default=Path("outputs/a0_eval"),
-                        help="where waypoint_mae.json and the grids go (default: outputs/a0_eval)")
-    parser.add_argument("--camera", default=None, help="dataset camera to feed the policy (default: the policy's, "
-                                                       "or the dataset's only camera)")
-    parser.add_argument("--original-size", type=int, nargs=2, metavar=("HEIGHT", "WIDTH"), default=None,
-                        help="pixels the errors are measured in (default: the size recorded by the converter, "
-                             "else the stored frames')")
+    parser = argparse.ArgumentParser(
+        prog="lerobot-a0-eval",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--checkpoint", type=Path, required=True, help="pretrained_model folder of an A0 checkpoint"
+    )
+    parser.add_argument(
+        "--dataset",
+        nargs="+",
+        required=True,
+        metavar="[NAME=]PATH",
+        help="converted dataset folders (LeRobot v3, A0 data contract)",
+    )
+    parser.add_argument(
+        "--split",
+        choices=("test", "train", "all"),
+        default="test",
+        help="episodes to evaluate (default: test; datasets without a recorded split use all)",
+    )
+    parser.add_argument(
+        "--output-dir",
+        type=Path,
+        default=Path("outputs/a0_eval"),
+        help="where waypoint_mae.json and the grids go (default: outputs/a0_eval)",
+    )
+    parser.add_argument(
+        "--camera",
+        default=None,
+        help="dataset camera to feed the policy (default: the policy's, or the dataset's only camera)",
+    )
+    parser.add_argument(
+        "--original-size",
+        type=int,
+        nargs=2,
+        metavar=("HEIGHT", "WIDTH"),
+        default=None,
+        help="pixels the errors are measured in (default: the size recorded by the converter, "
+        "else the stored frames')",
+    )
     parser.add_argument("--batch-size", type=int, default=16)
     parser.add_argument("--frame-stride", type=int, default=1, help="evaluate every k-th frame")
-    parser.add_argument("--max-frames", type=int, default=None, help="evaluate at most this many frames per dataset, "
-                                                                    "evenly spread")
-    parser.add_argument("--grid-size", type=int, default=16, help="frames drawn in each grid PNG (0: no grid)")
+    parser.add_argument(
+        "--max-frames",
+        type=int,
+        default=None,
+        help="evaluate at most this many frames per dataset, evenly spread",
+    )
+    parser.add_argument(
+        "--grid-size", type=int, default=16, help="frames drawn in each grid PNG (0: no grid)"
+    )
     parser.add_argument("--device", default=None, help="torch device (default: cuda if available, else cpu)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sampler's noise")
     parser.add_argument("--no-progress", action="store_true")
@@ -404,9 +380,19 @@ def run(args: argparse.Namespace) -> list[DatasetResult]:
     results = []
     for name, root in datasets:
         result, grid = evaluate_dataset(
-            policy, preprocessor, root, name=name, split=args.split, camera=args.camera, original_size=original_size,
-            batch_size=args.batch_size, frame_stride=args.frame_stride, max_frames=args.max_frames,
-            grid_size=args.grid_size, seed=args.seed, progress=not args.no_progress,
+            policy,
+            preprocessor,
+            root,
+            name=name,
+            split=args.split,
+            camera=args.camera,
+            original_size=original_size,
+            batch_size=args.batch_size,
+            frame_stride=args.frame_stride,
+            max_frames=args.max_frames,
+            grid_size=args.grid_size,
+            seed=args.seed,
+            progress=not args.no_progress,
         )
         if grid:
             result.grid = str(draw_waypoint_grid(grid, args.output_dir / f"{name}_grid.png"))
@@ -414,7 +400,9 @@ def run(args: argparse.Namespace) -> list[DatasetResult]:
     args.output_dir.mkdir(parents=True, exist_ok=True)
     report = {
         "checkpoint": str(args.checkpoint),
-        "metric": "waypoint MAE in original-image pixels: mean over supervised waypoints of (|du| W + |dv| H) / 2",
+        "metric": (
+            "waypoint MAE in original-image pixels: mean over supervised waypoints of (|du| W + |dv| H) / 2"
+        ),
         "seed": args.seed,
         "datasets": {r.name: asdict(r) for r in results},
     }

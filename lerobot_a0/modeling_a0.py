@@ -17,13 +17,20 @@ from collections import deque
 from typing import NamedTuple
 
 import torch
+from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
-from lerobot.policies.pretrained import PreTrainedPolicy
-
 from .configuration_a0 import A0Config
-from .data.contract import TASK, WAYPOINTS, WAYPOINTS_MASK, previous_image_key, stored_history_stride
+from .data.contract import (
+    IMAGES_PREFIX,
+    TASK,
+    WAYPOINTS,
+    WAYPOINTS_MASK,
+    previous_image_key,
+    stored_history_stride,
+)
 from .model.augmentation import CropRotateAugmentation
+from .model.card import render_model_card
 from .model.conditioning import blank_like, position_offset_tokens, split_frames
 from .model.diffusion import (
     from_diffusion_space,
@@ -88,8 +95,10 @@ class A0Policy(PreTrainedPolicy):
             self.image_encoder.requires_grad_(False)
         self.letterbox = Letterbox(height, width, self.image_encoder.input_size)
         self.augmentation = CropRotateAugmentation(
-            config.augment_crop_prob, config.augment_crop_scale,
-            config.augment_rotation_prob, config.augment_max_rotation_degrees,
+            config.augment_crop_prob,
+            config.augment_crop_scale,
+            config.augment_rotation_prob,
+            config.augment_max_rotation_degrees,
         )
         self.train_scheduler = make_train_scheduler(
             config.num_train_timesteps, config.beta_schedule, config.prediction_type, config.clip_sample
@@ -153,15 +162,7 @@ class A0Policy(PreTrainedPolicy):
             loss = (squared_error * weights).sum() / (2 * weights.sum()).clamp_min(1e-8)
         diffusion_loss, pointer_loss = loss, None
         if conditions.pointer is not None:
-            # L1 of the encoder's waypoint estimates in the square input's normalised coordinates,
-            # over the supervised waypoints it estimates.
-            count = conditions.pointer.shape[1]
-            pointer_mask = mask[:, :count]
-            pointer_error = (conditions.pointer - self.letterbox.to_square(waypoints[:, :count])).abs().sum(dim=-1)
-            per_sample = (pointer_error * pointer_mask).sum(dim=1) / pointer_mask.sum(dim=1).clamp_min(1.0)
-            pointer_loss = per_sample if reduction == "none" else (
-                (pointer_error * pointer_mask).sum() / pointer_mask.sum().clamp_min(1.0)
-            )
+            pointer_loss = self._pointer_loss(conditions.pointer, waypoints, mask, reduction)
             loss = loss + self.config.contact_pointer_loss_weight * pointer_loss
 
         with torch.no_grad():
@@ -176,6 +177,19 @@ class A0Policy(PreTrainedPolicy):
             "first_point_mae_px": float(first_mae),
         }
         return loss, metrics
+
+    def _pointer_loss(self, pointer: Tensor, waypoints: Tensor, mask: Tensor, reduction: str) -> Tensor:
+        """L1 of the image encoder's waypoint estimates in the square input's normalised coordinates:
+        the contact's in full plus the mean over the supervised later waypoints it estimates. The
+        contact keeps its own weight: an equal share per waypoint lowered first-frame contact hits
+        on place_object from 92 % to 68 % (docs/closed_loop.md)."""
+        count = pointer.shape[1]
+        error = (pointer - self.letterbox.to_square(waypoints[:, :count])).abs().sum(dim=-1)  # (B, K)
+        per_sample = error[:, 0] * mask[:, 0]
+        if count > 1:
+            later = mask[:, 1:count]
+            per_sample = per_sample + (error[:, 1:] * later).sum(dim=1) / later.sum(dim=1).clamp_min(1.0)
+        return per_sample if reduction == "none" else per_sample.mean()
 
     @torch.no_grad()
     def predict_waypoints(self, batch: dict, noise: Tensor | None = None) -> Tensor:
@@ -204,7 +218,9 @@ class A0Policy(PreTrainedPolicy):
         def denoise(x: Tensor, timestep: Tensor) -> Tensor:
             return self._denoise(x, timestep.to(x.device).reshape(1), conditions)
 
-        points = sample(self.sample_scheduler, denoise, noise.to(image_tokens.device), self.config.num_inference_steps)
+        points = sample(
+            self.sample_scheduler, denoise, noise.to(image_tokens.device), self.config.num_inference_steps
+        )
         return self.letterbox.from_square(from_diffusion_space(points)).clamp(0.0, 1.0)
 
     @torch.no_grad()
@@ -213,8 +229,8 @@ class A0Policy(PreTrainedPolicy):
         actions = self.planner.plan(self.predict_waypoints(batch, noise=noise), batch)
         if actions.ndim != 3:
             raise ValueError(
-                f"Planner {self.config.planner!r} returned actions of shape {tuple(actions.shape)}; "
-                "it must return (B, n_steps, action_dim)."
+                f"Planner {self.config.planner!r} returned actions of shape {tuple(actions.shape)}; it must "
+                "return (B, n_steps, action_dim)."
             )
         return actions
 
@@ -225,7 +241,10 @@ class A0Policy(PreTrainedPolicy):
         key = self.config.image_key
         images = self._images(batch)
         if images.ndim != 4:
-            raise ValueError(f"select_action takes one frame per call: {key} must be (B, C, H, W), got {tuple(images.shape)}.")
+            raise ValueError(
+                f"select_action takes one frame per call: {key} must be (B, C, H, W), got "
+                f"{tuple(images.shape)}."
+            )
         self._frames.append(images)
         previous = self._frames[0] if len(self._frames) == self._frames.maxlen else images
         if not self._action_queue:
@@ -236,10 +255,13 @@ class A0Policy(PreTrainedPolicy):
         return self._action_queue.popleft()
 
     def generate_model_card(self, dataset_repo_id, model_type, license, tags, cfg=None, dataset_meta=None):
-        from .model.card import render_model_card
-
         return render_model_card(
-            self.config, dataset_repo_id, license=license, tags=tags, train_config=cfg, dataset_meta=dataset_meta
+            self.config,
+            dataset_repo_id,
+            license=license,
+            tags=tags,
+            train_config=cfg,
+            dataset_meta=dataset_meta,
         )
 
     # Internals --------------------------------------------------------------------------------
@@ -253,27 +275,32 @@ class A0Policy(PreTrainedPolicy):
         if stored and (previous_key in batch or training):
             if previous_key not in batch:
                 raise KeyError(
-                    f"previous_frame_source='stored': the batch has no {previous_key!r}. Train on a dataset written "
-                    "with --history-stride, or set --policy.previous_frame_source=delta."
+                    f"previous_frame_source='stored': the batch has no {previous_key!r}. Train on a dataset "
+                    "written with --history-stride, or set --policy.previous_frame_source=delta."
                 )
             current = self._checked_frames(key, batch.get(key), batch)
-            return torch.stack([self._checked_frames(previous_key, batch[previous_key], batch), current], dim=1)
+            return torch.stack(
+                [self._checked_frames(previous_key, batch[previous_key], batch), current], dim=1
+            )
         return self._checked_frames(key, batch.get(key), batch)
 
     def _checked_frames(self, key: str, images: Tensor | None, batch: dict | None = None) -> Tensor:
         if images is None:
-            cameras = sorted(k for k in batch if k.startswith("observation.images."))
+            cameras = sorted(k for k in batch if k.startswith(IMAGES_PREFIX))
             raise KeyError(f"A0 needs camera frames at {key!r}; the batch has {cameras or 'no images'}.")
         expected = self.config.image_shape
         if images.ndim not in (4, 5) or not self._same_model_input(tuple(images.shape[-3:])):
             raise ValueError(
                 f"{key}: expected frames of shape {expected} (channels, height, width) as in the policy's "
-                f"input features (or of any size with that aspect ratio), with a leading batch (and optionally "
-                f"frame) axis; got {tuple(images.shape)}. Resize the frames to {expected[2]}x{expected[1]} "
-                "(width x height) or train a policy on frames of this size."
+                "input features (or of any size with that aspect ratio), with a leading batch (and "
+                f"optionally frame) axis; got {tuple(images.shape)}. Resize the frames to "
+                f"{expected[2]}x{expected[1]} (width x height) or train a policy on frames of this size."
             )
         if not torch.is_floating_point(images):
-            raise ValueError(f"{key}: expected float frames in [0, 1], got dtype {images.dtype}; divide uint8 frames by 255.")
+            raise ValueError(
+                f"{key}: expected float frames in [0, 1], got dtype {images.dtype}; divide uint8 frames by "
+                "255."
+            )
         return images
 
     @staticmethod
@@ -288,11 +315,14 @@ class A0Policy(PreTrainedPolicy):
             texts = [texts] * batch_size
         texts = list(texts)
         if len(texts) != batch_size:
-            raise ValueError(f"batch['task'] has {len(texts)} instructions for a batch of {batch_size} frames.")
+            raise ValueError(
+                f"batch['task'] has {len(texts)} instructions for a batch of {batch_size} frames."
+            )
         empty = [i for i, text in enumerate(texts) if not isinstance(text, str) or not text.strip()]
         if empty:
             raise ValueError(
-                f"A0 needs a non-empty instruction for every sample; batch['task'] is empty at indices {empty}."
+                "A0 needs a non-empty instruction for every sample; batch['task'] is empty at indices "
+                f"{empty}."
             )
         return texts
 
@@ -306,7 +336,9 @@ class A0Policy(PreTrainedPolicy):
         mask = batch.get(WAYPOINTS_MASK)
         if mask is None:
             mask = torch.ones(waypoints.shape[:-1], device=waypoints.device)
-        if waypoints.ndim == 4:  # (B, frames, T, 2) from the observation delta indices: label of the current frame
+        if (
+            waypoints.ndim == 4
+        ):  # (B, frames, T, 2) from the observation delta indices: label of the current frame
             waypoints, mask = waypoints[:, -1], mask[:, -1]
         expected = (self.config.num_waypoints, 2)
         if tuple(waypoints.shape[1:]) != expected:
@@ -314,8 +346,9 @@ class A0Policy(PreTrainedPolicy):
         bad = (~torch.isfinite(waypoints)).flatten(1).any(dim=1)
         if bad.any():
             raise ValueError(
-                f"{WAYPOINTS} holds NaN or inf in batch samples {bad.nonzero().flatten().tolist()}; repair or drop "
-                "these labels (lerobot_a0.data.validate_waypoints rejects them when a dataset is written)."
+                f"{WAYPOINTS} holds NaN or inf in batch samples {bad.nonzero().flatten().tolist()}; repair "
+                "or drop these labels (lerobot_a0.data.validate_waypoints rejects them when a dataset is "
+                "written)."
             )
         return waypoints.float(), mask.float()
 
@@ -376,8 +409,14 @@ class A0Policy(PreTrainedPolicy):
 
     def _denoise(self, noisy: Tensor, timesteps: Tensor, conditions: Conditions) -> Tensor:
         pointer = None if conditions.pointer is None else to_diffusion_space(conditions.pointer)
-        return self.model(noisy, timesteps, conditions.text_tokens, conditions.text_mask, conditions.image_tokens,
-                          pointer=pointer)
+        return self.model(
+            noisy,
+            timesteps,
+            conditions.text_tokens,
+            conditions.text_mask,
+            conditions.image_tokens,
+            pointer=pointer,
+        )
 
     @property
     def num_trainable_parameters(self) -> int:
@@ -390,11 +429,16 @@ class A0Policy(PreTrainedPolicy):
 
 def _check_stored_history(config: A0Config, dataset_meta) -> None:
     """A dataset's stored previous frames must be the ones the policy looks back to."""
-    if config.previous_frame_source != "stored" or dataset_meta is None or not config.use_position_offset_attention:
+    if (
+        config.previous_frame_source != "stored"
+        or dataset_meta is None
+        or not config.use_position_offset_attention
+    ):
         return
     stride = stored_history_stride(dataset_meta.features, config.image_key)
     if stride is not None and stride != config.history_stride:
         raise ValueError(
-            f"The dataset stores previous frames {stride} steps back but history_stride={config.history_stride}; "
-            f"set --policy.history_stride={stride} or record with --history-stride {config.history_stride}."
+            f"The dataset stores previous frames {stride} steps back but "
+            f"history_stride={config.history_stride}; set --policy.history_stride={stride} or record with "
+            f"--history-stride {config.history_stride}."
         )

@@ -22,5 +22,8 @@ from .configuration_a0 import A0Config
 def make_a0_pre_post_processors(
     config: A0Config,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
-) -> tuple[PolicyProcessorPipeline[dict[str, Any], dict[str, Any]], PolicyProcessorPipeline[PolicyAction, PolicyAction]]:
+) -> tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
+    PolicyProcessorPipeline[PolicyAction, PolicyAction],
+]:
     return make_default_pre_post_processors(config, dataset_stats)

@@ -23,7 +23,7 @@ logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
 @pytest.fixture(scope="session")
 def synthetic_dataset_root(tmp_path_factory):
     """A small synthetic waypoint dataset (12 episodes x 12 frames, 64x64), written once per run."""
-    from lerobot_a0.data.fixtures import make_synthetic_dataset
+    from lerobot_a0.fixtures.synthetic_dataset import make_synthetic_dataset
 
     root = tmp_path_factory.mktemp("synthetic") / "dataset"
     make_synthetic_dataset(root, num_episodes=12, seed=0)

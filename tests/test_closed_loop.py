@@ -8,7 +8,14 @@ from pathlib import Path
 
 import pytest
 
-from lerobot_a0.closed_loop import COLUMNS, Settings, StageState, markdown_table, results_json
+from lerobot_a0.closed_loop import (
+    COLUMNS,
+    Settings,
+    StageState,
+    markdown_table,
+    results_json,
+    training_seconds,
+)
 
 TASKS = ("place_object", "open_drawer", "press_button", "wipe_board")
 
@@ -102,8 +109,10 @@ def test_baseline_cells_can_run_fewer_episodes(tmp_path, monkeypatch, column, ex
         episodes = int(next(a for a in command if a.startswith("--eval.n_episodes=")).split("=")[1])
         output = Path(next(a for a in command if a.startswith("--output_dir=")).split("=", 1)[1])
         output.mkdir(parents=True)
-        info = {"per_task": [{"metrics": {"successes": [True] + [False] * (episodes - 1)}}],
-                "overall": {"eval_ep_s": 1.0}}
+        info = {
+            "per_task": [{"metrics": {"successes": [True] + [False] * (episodes - 1)}}],
+            "overall": {"eval_ep_s": 1.0},
+        }
         (output / "eval_info.json").write_text(json.dumps(info))
         return ""
 
@@ -177,8 +186,6 @@ def test_closed_loop_end_to_end_on_a_tiny_budget_and_resume(tmp_path):
 
 
 def test_training_time_is_the_median_logged_step_time_times_the_steps(tmp_path):
-    from lerobot_a0.closed_loop import training_seconds
-
     log = tmp_path / "train.log"
     log.write_text(
         "INFO step:100 smpl:6K loss:0.2 updt_s:0.2 data_s:0.1 smp/s:64 waypoint_mse:0.2\n"

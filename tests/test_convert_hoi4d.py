@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import av
 import numpy as np
@@ -36,8 +37,8 @@ def write_video(path: Path, frames: list[np.ndarray], rate: int = 10) -> None:
 def write_mask(path: Path, boxes: list[tuple[tuple[int, int, int], int, int, int, int]]) -> None:
     """boxes: (colour, x0, x1, y0, y1), inclusive pixel ranges."""
     mask = np.zeros((H, W, 3), dtype=np.uint8)
-    for colour, x0, x1, y0, y1 in boxes:
-        mask[y0 : y1 + 1, x0 : x1 + 1] = colour
+    for color, x0, x1, y0, y1 in boxes:
+        mask[y0 : y1 + 1, x0 : x1 + 1] = color
     path.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(mask).save(path)
 
@@ -59,14 +60,18 @@ def make_bottle(root: Path, *, skip_masks=(7,), drop_object_in=()) -> None:
             boxes.append((RED, 10 + f, 14 + f, 8, 12))
         write_mask(seq / "2Dseg" / "mask" / f"{f:05d}.png", boxes)
     (seq / "action").mkdir(parents=True)
-    (seq / "action" / "color.json").write_text(json.dumps({
-        "info": {"duration": 2.0},
-        "events": [
-            {"id": 1, "event": "Reachout", "startTime": 0.0, "endTime": 0.4},
-            {"id": 2, "event": "Pickup", "startTime": 0.4, "endTime": 1.4},
-            {"id": 3, "event": "putdown", "startTime": 1.4, "endTime": 2.0},
-        ],
-    }))
+    (seq / "action" / "color.json").write_text(
+        json.dumps(
+            {
+                "info": {"duration": 2.0},
+                "events": [
+                    {"id": 1, "event": "Reachout", "startTime": 0.0, "endTime": 0.4},
+                    {"id": 2, "event": "Pickup", "startTime": 0.4, "endTime": 1.4},
+                    {"id": 3, "event": "putdown", "startTime": 1.4, "endTime": 2.0},
+                ],
+            }
+        )
+    )
 
 
 def make_drawer(root: Path) -> None:
@@ -75,22 +80,42 @@ def make_drawer(root: Path) -> None:
     seq = root / DRAWER
     write_video(seq / "align_rgb" / "image.mp4", frames_of(20))
     for f in range(20):
-        write_mask(seq / "2Dseg" / "shift_mask" / f"{f:05d}.png", [(RED, 0, 5, 0, 5), (BLUE, 30, 39, 5 + f, 9 + f)])
+        write_mask(
+            seq / "2Dseg" / "shift_mask" / f"{f:05d}.png", [(RED, 0, 5, 0, 5), (BLUE, 30, 39, 5 + f, 9 + f)]
+        )
     (seq / "action").mkdir(parents=True)
-    (seq / "action" / "color.json").write_text(json.dumps({
-        "info": {"Duration": 2.0},
-        "markResult": {"marks": [
-            {"event": "open", "hdTimeStart": 0.0, "hdTimeEnd": 1.0},
-            {"event": "close", "hdTimeStart": 1.0, "hdTimeEnd": 2.0},
-        ]},
-    }))
+    (seq / "action" / "color.json").write_text(
+        json.dumps(
+            {
+                "info": {"Duration": 2.0},
+                "markResult": {
+                    "marks": [
+                        {"event": "open", "hdTimeStart": 0.0, "hdTimeEnd": 1.0},
+                        {"event": "close", "hdTimeStart": 1.0, "hdTimeEnd": 2.0},
+                    ]
+                },
+            }
+        )
+    )
 
 
 def run_convert(root: Path, output: Path, *extra: str):
-    args = build_parser().parse_args([
-        "hoi4d", "--root", str(root), "--output", str(output), "--original-size", str(H), str(W),
-        "--stride", "2", "--no-progress", *extra,
-    ])
+    args = build_parser().parse_args(
+        [
+            "hoi4d",
+            "--root",
+            str(root),
+            "--output",
+            str(output),
+            "--original-size",
+            str(H),
+            str(W),
+            "--stride",
+            "2",
+            "--no-progress",
+            *extra,
+        ]
+    )
     return convert(args)
 
 
@@ -124,8 +149,13 @@ def expected(track_x, track_y, stride=2, num=5):
 
 
 def test_palette_matches_hoi4d_colour_coding():
-    assert [hoi4d.palette_colour(i) for i in range(1, 6)] == [
-        (128, 0, 0), (0, 128, 0), (128, 128, 0), (0, 0, 128), (128, 0, 128)]
+    assert [hoi4d.palette_color(i) for i in range(1, 6)] == [
+        (128, 0, 0),
+        (0, 128, 0),
+        (128, 128, 0),
+        (0, 0, 128),
+        (128, 0, 128),
+    ]
 
 
 def test_event_verbs_and_instructions():
@@ -144,8 +174,11 @@ def test_fill_track_interpolates_short_gaps_and_trims_ends():
     assert first == 1
     np.testing.assert_allclose(track, [[1, 2], [2, 4], [3, 6]])
     gap = np.array([[0.0, 0.0], [np.nan, np.nan], [np.nan, np.nan], [3.0, 3.0]])
-    with pytest.raises(EpisodeError, match=r"the mug is missing from 2 consecutive masks \(segment frames 1-2\); "
-                                           r"at most --max-gap 1 are interpolated"):
+    with pytest.raises(
+        EpisodeError,
+        match=r"the mug is missing from 2 consecutive masks \(segment frames 1-2\); "
+        r"at most --max-gap 1 are interpolated",
+    ):
         hoi4d.fill_track(gap, max_gap=1, what="the mug")
 
 
@@ -177,7 +210,10 @@ def test_converts_segments_with_hand_computed_centroid_tracks(tmp_path):
     assert labels[f"{DRAWER}#1"][0] == "close the drawer"
 
     info = json.loads((tmp_path / "out" / "meta" / "info.json").read_text())
-    assert info["features"]["observation.waypoints"]["info"]["original_image_size"] == {"width": W, "height": H}
+    assert info["features"]["observation.waypoints"]["info"]["original_image_size"] == {
+        "width": W,
+        "height": H,
+    }
 
 
 def test_resize_keeps_labels_and_frame_stride_subsamples(tmp_path):
@@ -221,10 +257,17 @@ def test_bad_sequences_are_reported_and_skipped(tmp_path):
     summary = run_convert(root, tmp_path / "out")
     assert summary.written == 3  # bottle pickup, drawer open / close
     failed = summary.failed
-    assert set(failed) == {f"{BOTTLE}#2", corrupt, f"{truncated}#0", f"{truncated}#1", f"{no_video}#0",
-                           f"{no_video}#1"}
+    assert set(failed) == {
+        f"{BOTTLE}#2",
+        corrupt,
+        f"{truncated}#0",
+        f"{truncated}#1",
+        f"{no_video}#0",
+        f"{no_video}#1",
+    }
     assert failed[f"{BOTTLE}#2"] == (
-        "the bottle (part labels [1], colours [(128, 0, 0)]) appears in none of the 6 masks of this segment")
+        "the bottle (part labels [1], colours [(128, 0, 0)]) appears in none of the 6 masks of this segment"
+    )
     assert "is not valid JSON" in failed[corrupt] and "corrupt or truncated" in failed[corrupt]
     assert "truncated" in failed[f"{truncated}#0"] and str(root / truncated) in failed[f"{truncated}#0"]
     assert failed[f"{no_video}#0"] == f"missing video {root / no_video / 'align_rgb' / 'image.mp4'}"
@@ -232,19 +275,23 @@ def test_bad_sequences_are_reported_and_skipped(tmp_path):
 
 def test_strict_stops_at_the_first_bad_segment(tmp_path):
     make_bottle(tmp_path / "hoi4d", drop_object_in=range(4, 14))
-    with pytest.raises(EpisodeError, match=rf"episode {BOTTLE}#1: the bottle .* appears in none of the 10 masks"):
+    with pytest.raises(
+        EpisodeError, match=rf"episode {BOTTLE}#1: the bottle .* appears in none of the 10 masks"
+    ):
         run_convert(tmp_path / "hoi4d", tmp_path / "out", "--strict")
 
 
 def test_wrong_original_size_is_named(tmp_path):
     make_bottle(tmp_path / "hoi4d")
-    args = build_parser().parse_args(["hoi4d", "--root", str(tmp_path / "hoi4d"), "--output", str(tmp_path / "out"),
-                                      "--no-progress"])
+    args = build_parser().parse_args(
+        ["hoi4d", "--root", str(tmp_path / "hoi4d"), "--output", str(tmp_path / "out"), "--no-progress"]
+    )
     summary = convert(args)
     assert summary.written == 0
     assert summary.failed[f"{BOTTLE}#1"] == (
         f"video frames are {W}x{H} but the dataset records an original size of 1920x1080; "
-        f"pass --original-size {H} {W}")
+        f"pass --original-size {H} {W}"
+    )
 
 
 def test_missing_root_is_a_clear_error(tmp_path):
@@ -273,7 +320,6 @@ def test_masks_of_another_size_and_unknown_categories_are_named(tmp_path):
 def test_evaluator_measures_resized_hoi4d_frames_in_original_pixels(tmp_path):
     """Frames stored at 18x32, labels normalised by the recorded 64x36 original: a constant
     prediction's MAE is measured in 64x36 pixels."""
-    from types import SimpleNamespace
 
     import torch
 
@@ -283,8 +329,12 @@ def test_evaluator_measures_resized_hoi4d_frames_in_original_pixels(tmp_path):
     run_convert(tmp_path / "hoi4d", tmp_path / "out", "--resize", "18", "32", "--test-fraction", "1.0")
 
     class Constant(torch.nn.Module):
-        config = SimpleNamespace(image_key="observation.images.front", num_waypoints=5, image_shape=(3, 18, 32),
-                                 observation_delta_indices=None)
+        config = SimpleNamespace(
+            image_key="observation.images.front",
+            num_waypoints=5,
+            image_shape=(3, 18, 32),
+            observation_delta_indices=None,
+        )
 
         def __init__(self):
             super().__init__()
@@ -294,9 +344,16 @@ def test_evaluator_measures_resized_hoi4d_frames_in_original_pixels(tmp_path):
             return torch.full((len(batch["task"]), 5, 2), 0.5)
 
     result, _ = evaluate.evaluate_dataset(Constant(), lambda batch: batch, tmp_path / "out", grid_size=0)
-    track = np.concatenate([expected(12.0 + np.arange(4, 14), np.full(10, 10.0)),
-                            expected(12.0 + np.arange(14, 20), np.full(6, 10.0))])
+    track = np.concatenate(
+        [
+            expected(12.0 + np.arange(4, 14), np.full(10, 10.0)),
+            expected(12.0 + np.arange(14, 20), np.full(6, 10.0)),
+        ]
+    )
     by_hand = ((np.abs(track[..., 0] - 0.5) * W + np.abs(track[..., 1] - 0.5) * H) / 2).mean()
     assert (result.original_width, result.original_height, result.original_size_source) == (
-        W, H, "recorded by the converter")
+        W,
+        H,
+        "recorded by the converter",
+    )
     assert result.frames == 16 and result.mae_px == pytest.approx(by_hand, rel=1e-5)

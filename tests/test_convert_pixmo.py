@@ -2,20 +2,22 @@
 
 import hashlib
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
-import torch
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from PIL import Image
 
 from lerobot_a0.convert import cli
 from lerobot_a0.convert.pixmo import _letterboxed
-from lerobot_a0.model.geometry import Letterbox
 from lerobot_a0.data.writer import BOOKKEEPING_FILE
+from lerobot_a0.model.geometry import Letterbox
 
 REPO_ID = "lerobot_a0/pixmo"
 SIZE = 32
@@ -28,9 +30,14 @@ def _png(path: Path, width: int, height: int, colour) -> str:
 
 
 def _row(sha, points, label="red car", method="pointing", url=None):
-    return {"image_url": url or f"https://example.invalid/{sha[:8]}.png", "image_sha256": sha,
-            "points": [{"x": float(x), "y": float(y)} for x, y in points], "count": len(points),
-            "label": label, "collection_method": method}
+    return {
+        "image_url": url or f"https://example.invalid/{sha[:8]}.png",
+        "image_sha256": sha,
+        "points": [{"x": float(x), "y": float(y)} for x, y in points],
+        "count": len(points),
+        "label": label,
+        "collection_method": method,
+    }
 
 
 @pytest.fixture
@@ -64,19 +71,31 @@ def run(*argv: str):
 
 def test_one_point_rows_become_letterboxed_episodes(pixmo, capsys):
     out = pixmo["tmp"] / "out"
-    summary = run("pixmo", "--table", str(pixmo["table"].parent), "--images", str(pixmo["images"]),
-                  "--image-size", str(SIZE), "--output", str(out))
+    summary = run(
+        "pixmo",
+        "--table",
+        str(pixmo["table"].parent),
+        "--images",
+        str(pixmo["images"]),
+        "--image-size",
+        str(SIZE),
+        "--output",
+        str(out),
+    )
     assert summary.written == 2 and summary.frames == 2
     images = pixmo["images"]
     assert summary.failed == {
         f"pixmo/{'c' * 64}/swapped image@50.00,50.00": (
-            f"image {images / ('c' * 64 + '.png')} has sha256 {pixmo['wide']}, expected {'c' * 64}: it is not the "
-            "annotated image (corrupt or replaced); delete it, and re-fetch it with --download"),
+            f"image {images / ('c' * 64 + '.png')} has sha256 {pixmo['wide']}, expected {'c' * 64}: it is "
+            "not the annotated image (corrupt or replaced); delete it, and re-fetch it with --download"
+        ),
         f"pixmo/{'d' * 64}/never downloaded@50.00,50.00": (
-            f"no image for sha256 {'d' * 64} in {images} (looked for {'d' * 64}[.jpg|.png|...]); pass --download "
-            "to fetch it from its URL"),
-        f"pixmo/{pixmo['wide']}/off the edge@120.00,50.00":
-            "point (120.0, 50.0) lies outside the image (PixMo points are percentages, 0-100)",
+            f"no image for sha256 {'d' * 64} in {images} (looked for {'d' * 64}[.jpg|.png|...]); pass "
+            "--download to fetch it from its URL"
+        ),
+        f"pixmo/{pixmo['wide']}/off the edge@120.00,50.00": (
+            "point (120.0, 50.0) lies outside the image (PixMo points are percentages, 0-100)"
+        ),
     }
     printed = capsys.readouterr().out
     assert "skipped 1 rows: without a point (PixMo-One-Point keeps exactly one)" in printed
@@ -87,7 +106,9 @@ def test_one_point_rows_become_letterboxed_episodes(pixmo, capsys):
     assert wide["task"] == "point to the red car" and tall["task"] == "point to the green door"
     # 40x20 -> 32x16 centred at y = 8, pixel centres at integers (the model's letterbox): the point at
     # (25 %, 75 %) = (10, 15) px lands at 0.8 * (10, 15) + 0.8 / 2 - 0.5 + (0, 8) = (7.9, 19.9) px
-    np.testing.assert_allclose(wide["observation.waypoints"].numpy(), np.tile([7.9 / 32, 19.9 / 32], (5, 1)), atol=1e-6)
+    np.testing.assert_allclose(
+        wide["observation.waypoints"].numpy(), np.tile([7.9 / 32, 19.9 / 32], (5, 1)), atol=1e-6
+    )
     np.testing.assert_array_equal(wide["observation.waypoints_mask"].numpy(), [1, 0, 0, 0, 0])
     # 20x40 -> 16x32 centred at x = 8: (50 %, 10 %) = (10, 4) px -> (8 + 7.9, 3.1) px
     np.testing.assert_allclose(tall["observation.waypoints"].numpy()[0], [15.9 / 32, 3.1 / 32], atol=1e-6)
@@ -124,25 +145,54 @@ def test_download_fills_the_cache_and_checks_hashes(pixmo):
     table = pixmo["tmp"] / "rows.jsonl"
     table.write_text("\n".join(json.dumps(r) for r in rows) + "\n{broken\n")
     out = pixmo["tmp"] / "downloaded"
-    summary = run("pixmo", "--table", str(table), "--images", str(cache), "--download", "--image-size", str(SIZE),
-                  "--output", str(out))
+    summary = run(
+        "pixmo",
+        "--table",
+        str(table),
+        "--images",
+        str(cache),
+        "--download",
+        "--image-size",
+        str(SIZE),
+        "--output",
+        str(out),
+    )
     assert summary.written == 1
     assert summary.failed[f"pixmo/{pixmo['tall']}/moved image@50.00,50.00"] == (
-        f"{(source / 'wide.png').as_uri()} served an image with sha256 {pixmo['wide']}, expected {pixmo['tall']}: "
-        "the image changed since PixMo was annotated")
+        f"{(source / 'wide.png').as_uri()} served an image with sha256 {pixmo['wide']}, expected "
+        f"{pixmo['tall']}: the image changed since PixMo was annotated"
+    )
     assert summary.failed["pixmo/rows.jsonl:3"].startswith(f"line 3 of {table} is not JSON")
     assert (cache / pixmo["wide"]).read_bytes() == (source / "wide.png").read_bytes()
     assert not (cache / pixmo["tall"]).exists()
     # The cache serves a second conversion without --download.
-    again = run("pixmo", "--table", str(table), "--images", str(cache), "--image-size", str(SIZE),
-                "--output", str(pixmo["tmp"] / "from-cache"))
+    again = run(
+        "pixmo",
+        "--table",
+        str(table),
+        "--images",
+        str(cache),
+        "--image-size",
+        str(SIZE),
+        "--output",
+        str(pixmo["tmp"] / "from-cache"),
+    )
     assert again.written == 1
 
 
 def test_resume_skips_finished_samples(pixmo):
     out = pixmo["tmp"] / "out"
-    args = ["pixmo", "--table", str(pixmo["table"]), "--images", str(pixmo["images"]), "--image-size", str(SIZE),
-            "--output", str(out)]
+    args = [
+        "pixmo",
+        "--table",
+        str(pixmo["table"]),
+        "--images",
+        str(pixmo["images"]),
+        "--image-size",
+        str(SIZE),
+        "--output",
+        str(out),
+    ]
     assert run(*args, "--max-episodes", "1").written == 1
     summary = run(*args, "--resume")
     assert summary.skipped_existing == 1 and summary.written == 1 and len(summary.failed) == 3
@@ -167,21 +217,46 @@ def test_table_and_output_errors(pixmo, capsys):
     assert cli.main([*base, "--table", str(pixmo["table"]), "--output", str(tmp / "exists")]) == 2
     assert "already exists. Pass resume=True (CLI: --resume)" in capsys.readouterr().err
 
-    assert cli.main(["pixmo", "--table", str(pixmo["table"]), "--images", str(tmp / "nowhere"),
-                     "--output", str(tmp / "c"), "--no-progress"]) == 2
+    assert (
+        cli.main(
+            [
+                "pixmo",
+                "--table",
+                str(pixmo["table"]),
+                "--images",
+                str(tmp / "nowhere"),
+                "--output",
+                str(tmp / "c"),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     assert f"error: Image folder {tmp / 'nowhere'} not found" in capsys.readouterr().err
 
 
 @pytest.mark.slow
 def test_console_script_converts_the_table(pixmo, tmp_path):
-    import subprocess
-    import sys
-
     script = Path(sys.executable).with_name("lerobot-a0-convert")
     out = tmp_path / "cli"
-    done = subprocess.run([str(script), "pixmo", "--table", str(pixmo["table"]), "--images", str(pixmo["images"]),
-                           "--image-size", str(SIZE), "--output", str(out), "--no-progress"],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            str(script),
+            "pixmo",
+            "--table",
+            str(pixmo["table"]),
+            "--images",
+            str(pixmo["images"]),
+            "--image-size",
+            str(SIZE),
+            "--output",
+            str(out),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     assert "written 2 episodes (2 frames), skipped 0 already present, failed 3" in done.stdout
     assert LeRobotDataset(REPO_ID, root=out).meta.total_episodes == 2

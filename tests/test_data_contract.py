@@ -38,7 +38,9 @@ def test_waypoints_take_stride_and_pad_with_last_point():
 
 def test_normalisation_round_trip():
     points = np.array([[0.0, 0.0], [319.0, 179.0], [12.5, 99.25]])
-    np.testing.assert_allclose(denormalize_points(normalize_points(points, 320, 180), 320, 180), points, atol=1e-4)
+    np.testing.assert_allclose(
+        denormalize_points(normalize_points(points, 320, 180), 320, 180), points, atol=1e-4
+    )
 
 
 def test_single_point_label_supervises_only_the_contact_point():

@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
-from lerobot_a0.data import Episode, EpisodeError, WaypointDatasetWriter, load_split, split_of, waypoint_features
-from lerobot_a0.data.fixtures import CAMERA, make_synthetic_dataset, synthetic_episodes
+from lerobot_a0.data import (
+    Episode,
+    EpisodeError,
+    WaypointDatasetWriter,
+    load_split,
+    split_of,
+    waypoint_features,
+)
+from lerobot_a0.fixtures.synthetic_dataset import CAMERA, make_synthetic_dataset, synthetic_episodes
 
 REPO_ID = "test/synthetic"
 
@@ -33,7 +40,9 @@ def test_dataset_round_trip_keeps_labels(tmp_path):
     dataset = LeRobotDataset(REPO_ID, root=tmp_path / "ds")
     assert dataset.meta.total_episodes == 3 and len(dataset) == 36
     item = dataset[12 + 4]  # episode 1, frame 4
-    np.testing.assert_allclose(item["observation.waypoints"].numpy(), expected[1][4]["observation.waypoints"], atol=1e-6)
+    np.testing.assert_allclose(
+        item["observation.waypoints"].numpy(), expected[1][4]["observation.waypoints"], atol=1e-6
+    )
     assert item["task"] == episodes[1].task
     image = (item[f"observation.images.{CAMERA}"].numpy().transpose(1, 2, 0) * 255).round().astype(np.uint8)
     np.testing.assert_array_equal(image, expected[1][4][f"observation.images.{CAMERA}"])
@@ -79,9 +88,11 @@ def test_bad_episode_is_skipped_and_dataset_stays_clean(tmp_path):
 
 
 def test_strict_mode_raises_on_the_first_bad_episode(tmp_path):
-    with pytest.raises(EpisodeError, match="episode broken: .*contains NaN"):
-        with WaypointDatasetWriter(tmp_path / "ds", REPO_ID, 10, _features(), strict=True) as writer:
-            writer.add_episode(_bad_episode("broken"))
+    with (
+        pytest.raises(EpisodeError, match="episode broken: .*contains NaN"),
+        WaypointDatasetWriter(tmp_path / "ds", REPO_ID, 10, _features(), strict=True) as writer,
+    ):
+        writer.add_episode(_bad_episode("broken"))
     assert LeRobotDatasetMetadata(REPO_ID, root=tmp_path / "ds").total_episodes == 0
 
 
@@ -102,10 +113,9 @@ def test_interrupted_run_leaves_a_loadable_dataset_and_resumes(tmp_path):
             else:
                 yield episode
 
-    with pytest.raises(KeyboardInterrupt):
-        with WaypointDatasetWriter(root, REPO_ID, 10, _features()) as writer:
-            for episode in interrupted():
-                writer.add_episode(episode)
+    with pytest.raises(KeyboardInterrupt), WaypointDatasetWriter(root, REPO_ID, 10, _features()) as writer:
+        for episode in interrupted():
+            writer.add_episode(episode)
     dataset = LeRobotDataset(REPO_ID, root=root)
     assert dataset.meta.total_episodes == 3 and len(dataset) == 36  # no half episode
     with WaypointDatasetWriter(root, REPO_ID, 10, _features(), resume=True) as writer:

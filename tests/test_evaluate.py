@@ -5,6 +5,9 @@ errors are known by hand."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +24,7 @@ from lerobot_a0.data import (
     waypoint_features,
     write_waypoint_dataset,
 )
-from lerobot_a0.data.fixtures import make_synthetic_dataset
+from lerobot_a0.fixtures.synthetic_dataset import make_synthetic_dataset
 
 
 def test_errors_are_per_coordinate_pixels_over_supervised_points():
@@ -35,7 +38,9 @@ def test_errors_are_per_coordinate_pixels_over_supervised_points():
     assert errors.mae_px == pytest.approx(20 / 3)
     assert errors.first_point_mae_px == pytest.approx(10.0)
     assert errors.mean_distance_px == pytest.approx((20 + 20 + 0) / 3)
-    with pytest.raises(ValueError, match=r"Shapes do not match: predicted \(2, 2, 2\), true \(2, 2, 2\), mask \(2,\)"):
+    with pytest.raises(
+        ValueError, match=r"Shapes do not match: predicted \(2, 2, 2\), true \(2, 2, 2\), mask \(2,\)"
+    ):
         errors.add(predicted, true, np.ones(2), 1, 1)
     assert np.isnan(evaluate.WaypointErrors().mae_px)
 
@@ -44,13 +49,16 @@ def test_original_size_comes_from_the_converter_or_the_frames():
     features = waypoint_features({"front": (90, 160)})
     assert original_image_size(features, "observation.images.front") == ((160, 90), "stored frame size")
     record_original_image_size(features, 1920, 1080)
-    assert original_image_size(features, "observation.images.front") == ((1920, 1080),
-                                                                                    "recorded by the converter")
+    assert original_image_size(features, "observation.images.front") == (
+        (1920, 1080),
+        "recorded by the converter",
+    )
 
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
-    """A random-weight checkpoint of the a0_tiny preset (config, weights and processors) for 32x32 'front' frames."""
+    """A random-weight checkpoint of the a0_tiny preset (config, weights and processors) for 32x32
+    'front' frames."""
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
@@ -61,7 +69,9 @@ def checkpoint(tmp_path_factory):
     base = tmp_path_factory.mktemp("eval")
     make_synthetic_dataset(base / "synthetic", num_episodes=10, image_size=32, num_frames=6)
     meta = LeRobotDatasetMetadata("test/synthetic", root=base / "synthetic")
-    features = {k: v for k, v in dataset_to_policy_features(meta.features).items() if k.startswith("observation.")}
+    features = {
+        k: v for k, v in dataset_to_policy_features(meta.features).items() if k.startswith("observation.")
+    }
     preset = json.loads((Path(__file__).parents[1] / "configs" / "a0_tiny.json").read_text())["policy"]
     preset = {key: value for key, value in preset.items() if key != "type"}
     config = A0Config(**preset, input_features=features, output_features={})
@@ -93,8 +103,10 @@ def labels_of_split(root, split="test"):
 
     dataset = LeRobotDataset("test/x", root=root, episodes=load_split(root, split))
     items = [dataset[i] for i in range(len(dataset))]
-    return (np.stack([i["observation.waypoints"].numpy() for i in items]),
-            np.stack([i["observation.waypoints_mask"].numpy() for i in items]))
+    return (
+        np.stack([i["observation.waypoints"].numpy() for i in items]),
+        np.stack([i["observation.waypoints_mask"].numpy() for i in items]),
+    )
 
 
 def test_mae_of_a_known_prediction_matches_a_hand_computation(checkpoint):
@@ -102,8 +114,9 @@ def test_mae_of_a_known_prediction_matches_a_hand_computation(checkpoint):
 
     config = A0Config.from_pretrained(checkpoint / "checkpoint")
     policy = ConstantPolicy(config, [0.25, 0.75])
-    result, grid = evaluate.evaluate_dataset(policy, lambda batch: batch, checkpoint / "synthetic", batch_size=4,
-                                             grid_size=3)
+    result, grid = evaluate.evaluate_dataset(
+        policy, lambda batch: batch, checkpoint / "synthetic", batch_size=4, grid_size=3
+    )
     waypoints, mask = labels_of_split(checkpoint / "synthetic")
     per_point = (np.abs(waypoints[..., 0] - 0.25) * 32 + np.abs(waypoints[..., 1] - 0.75) * 32) / 2
     assert result.frames == len(waypoints) == 6 * len(load_split(checkpoint / "synthetic", "test"))
@@ -112,8 +125,9 @@ def test_mae_of_a_known_prediction_matches_a_hand_computation(checkpoint):
     assert policy.seen_shapes == {(2, 3, 32, 32)}  # [previous, current] as in training
     assert len(grid) == 3 and grid[0].image.shape == (32, 32, 3) and grid[0].task
 
-    doubled, _ = evaluate.evaluate_dataset(policy, lambda batch: batch, checkpoint / "synthetic",
-                                           original_size=(64, 64), grid_size=0)
+    doubled, _ = evaluate.evaluate_dataset(
+        policy, lambda batch: batch, checkpoint / "synthetic", original_size=(64, 64), grid_size=0
+    )
     assert doubled.mae_px == pytest.approx(2 * result.mae_px, rel=1e-6)
     assert doubled.original_size_source == "--original-size"
 
@@ -129,8 +143,11 @@ def test_masked_waypoints_are_ignored_and_frames_are_resized(checkpoint, tmp_pat
     episodes = []
     for k, (u, v) in enumerate(points):
         waypoints, mask = single_point_label(np.array([u * 960, v * 480]), 960, 480)
-        frame = {"observation.images.side": np.zeros((48, 96, 3), np.uint8), "observation.waypoints": waypoints,
-                 "observation.waypoints_mask": mask}
+        frame = {
+            "observation.images.side": np.zeros((48, 96, 3), np.uint8),
+            "observation.waypoints": waypoints,
+            "observation.waypoints_mask": mask,
+        }
         episodes.append(Episode(f"point-{k}", "point to the cup", [frame]))
     write_waypoint_dataset(tmp_path / "points", "test/points", 10, features, episodes, progress=False)
     (tmp_path / "points" / "meta" / "a0_episodes.json").unlink()  # as if written by another tool: no split
@@ -143,21 +160,38 @@ def test_masked_waypoints_are_ignored_and_frames_are_resized(checkpoint, tmp_pat
     assert result.first_point_mae_px == pytest.approx(expected, rel=1e-5)
     assert (result.split, result.original_width, result.original_height) == ("all", 960, 480)
     assert policy.seen_shapes == {(2, 3, 32, 32)}
-    assert result.notes == [f"{tmp_path / 'points'} records no train/test split: evaluated on all episodes",
-                            "frames (48, 96) resized to the policy's (32, 32)"]
+    assert result.notes == [
+        f"{tmp_path / 'points'} records no train/test split: evaluated on all episodes",
+        "frames (48, 96) resized to the policy's (32, 32)",
+    ]
 
 
 def test_cli_reports_table_json_and_grid_reproducibly(checkpoint, tmp_path, capsys):
-    args = ["--checkpoint", str(checkpoint / "checkpoint"), "--dataset", f"synth={checkpoint / 'synthetic'}",
-            "--device", "cpu", "--no-progress", "--grid-size", "5", "--batch-size", "8"]
+    args = [
+        "--checkpoint",
+        str(checkpoint / "checkpoint"),
+        "--dataset",
+        f"synth={checkpoint / 'synthetic'}",
+        "--device",
+        "cpu",
+        "--no-progress",
+        "--grid-size",
+        "5",
+        "--batch-size",
+        "8",
+    ]
     assert evaluate.main([*args, "--output-dir", str(tmp_path / "a")]) == 0
     printed = capsys.readouterr().out
-    table = printed[printed.index("dataset "):].splitlines()
+    table = printed[printed.index("dataset ") :].splitlines()
     assert table[0].split()[:5] == ["dataset", "split", "episodes", "frames", "MAE"]
     assert table[2].split()[:2] == ["synth", "test"]
     report = json.loads((tmp_path / "a" / "waypoint_mae.json").read_text())
     result = report["datasets"]["synth"]
-    assert result["split"] == "test" and result["frames"] > 0 and result["supervised_points"] == 5 * result["frames"]
+    assert (
+        result["split"] == "test"
+        and result["frames"] > 0
+        and result["supervised_points"] == 5 * result["frames"]
+    )
     assert 0 <= result["mae_px"] <= 32 and 0 <= result["first_point_mae_px"] <= 32
     from PIL import Image
 
@@ -171,30 +205,72 @@ def test_cli_reports_table_json_and_grid_reproducibly(checkpoint, tmp_path, caps
 def test_cli_errors_name_the_problem(checkpoint, tmp_path, capsys):
     assert evaluate.main(["--checkpoint", str(tmp_path), "--dataset", str(checkpoint / "synthetic")]) == 2
     assert f"{tmp_path} is not an A0 checkpoint (no config.json)" in capsys.readouterr().err
-    assert evaluate.main(["--checkpoint", str(checkpoint / "checkpoint"), "--dataset", str(tmp_path / "none"),
-                          "--device", "cpu", "--output-dir", str(tmp_path / "out")]) == 2
+    assert (
+        evaluate.main(
+            [
+                "--checkpoint",
+                str(checkpoint / "checkpoint"),
+                "--dataset",
+                str(tmp_path / "none"),
+                "--device",
+                "cpu",
+                "--output-dir",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 2
+    )
     assert f"{tmp_path / 'none'} is not a LeRobot dataset (no meta/info.json)" in capsys.readouterr().err
-    assert evaluate.main(["--checkpoint", str(checkpoint / "checkpoint"), "--dataset", "a=x", "b/a", "--device",
-                          "cpu"]) == 2
+    assert (
+        evaluate.main(
+            ["--checkpoint", str(checkpoint / "checkpoint"), "--dataset", "a=x", "b/a", "--device", "cpu"]
+        )
+        == 2
+    )
     assert "Datasets need distinct names, ['a'] repeat; name them as NAME=PATH." in capsys.readouterr().err
     make_synthetic_dataset(tmp_path / "three", num_episodes=2, image_size=32, num_frames=3, num_waypoints=3)
-    assert evaluate.main(["--checkpoint", str(checkpoint / "checkpoint"), "--dataset", str(tmp_path / "three"),
-                          "--device", "cpu", "--split", "all"]) == 2
+    assert (
+        evaluate.main(
+            [
+                "--checkpoint",
+                str(checkpoint / "checkpoint"),
+                "--dataset",
+                str(tmp_path / "three"),
+                "--device",
+                "cpu",
+                "--split",
+                "all",
+            ]
+        )
+        == 2
+    )
     assert "labels 3 waypoints per frame, the checkpoint predicts 5" in capsys.readouterr().err
 
 
 @pytest.mark.slow
 def test_console_script_end_to_end(checkpoint, tmp_path):
     """The installed `python -m lerobot_a0.evaluate` in a fresh process, as a user runs it."""
-    import os
-    import subprocess
-    import sys
 
     env = {**os.environ, "HF_HUB_OFFLINE": "1"}
     completed = subprocess.run(
-        [sys.executable, "-m", "lerobot_a0.evaluate", "--checkpoint", str(checkpoint / "checkpoint"), "--dataset",
-         str(checkpoint / "synthetic"), "--device", "cpu", "--no-progress", "--output-dir", str(tmp_path)],
-        capture_output=True, text=True, env=env, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "lerobot_a0.evaluate",
+            "--checkpoint",
+            str(checkpoint / "checkpoint"),
+            "--dataset",
+            str(checkpoint / "synthetic"),
+            "--device",
+            "cpu",
+            "--no-progress",
+            "--output-dir",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
     )
     assert completed.returncode == 0, completed.stderr[-2000:]
     assert "waypoint_mae.json" in completed.stdout

@@ -46,8 +46,12 @@ def test_ground_truth_waypoints_are_the_projected_oracle(experts):
     assert uv.shape == (5, 2) and uv.dtype == np.float32 and np.all((uv >= 0) & (uv <= 1))
     oracle = env.task_oracle()
     height, width = env.image_size
-    np.testing.assert_allclose(uv[0], env.project_points(oracle.contact_point[None])[0] / [width, height], atol=1e-6)
-    np.testing.assert_allclose(uv[-1], env.project_points(oracle.object_path[-1:])[0] / [width, height], atol=1e-6)
+    np.testing.assert_allclose(
+        uv[0], env.project_points(oracle.contact_point[None])[0] / [width, height], atol=1e-6
+    )
+    np.testing.assert_allclose(
+        uv[-1], env.project_points(oracle.object_path[-1:])[0] / [width, height], atol=1e-6
+    )
     # Lifting the contact waypoint from the env's own depth lands on the object's top.
     plan = expert.plan(env._observation())
     np.testing.assert_allclose(plan.contact, oracle.contact_point, atol=0.004)

@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from lerobot_a0.sim.experts import normalise_pixels, on_surface_part, path_waypoints, select_path_points, wipe_strokes
+from lerobot_a0.sim.experts import (
+    normalize_pixels,
+    on_surface_part,
+    path_waypoints,
+    select_path_points,
+    wipe_strokes,
+)
 
 
 def test_the_corners_of_a_lift_carry_lower_path_are_kept():
@@ -38,7 +44,9 @@ def test_straight_and_static_paths_are_spread_or_padded():
 
 
 def test_a_path_that_revisits_a_point_keeps_every_visit():
-    back_and_forth = np.array([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0.1, 0, 0], [0.1, 0.1, 0]], dtype=float)
+    back_and_forth = np.array(
+        [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0.1, 0, 0], [0.1, 0.1, 0]], dtype=float
+    )
     np.testing.assert_allclose(select_path_points(back_and_forth, 4), back_and_forth[1:])
 
 
@@ -49,14 +57,20 @@ def test_wipe_strokes_sweep_every_mark_with_the_tool():
         axis = rng.normal(size=2)
         axis /= np.linalg.norm(axis)
         reach = (0.035, 0.022)
-        strokes = wipe_strokes(marks, axis, reach, 0.042)
+        tool = rng.uniform(-0.2, 0.2, size=2) + [0.5, 0.0]
+        strokes = wipe_strokes(marks, axis, reach, 0.042, tool)
         assert strokes.shape == (4, 3) and np.all(strokes[:, 2] == 0.042)
+        # The tool's axis has no visible sign: both signs give the same strokes, starting at the
+        # sweep's corner nearest the tool.
+        np.testing.assert_allclose(wipe_strokes(marks, -axis, reach, 0.042, tool), strokes, atol=1e-12)
+        corners = np.array([strokes[0, :2], strokes[1, :2], strokes[2, :2], strokes[3, :2]])
+        assert np.argmin(np.linalg.norm(corners - tool, axis=1)) == 0 or np.allclose(corners[0], corners[2])
         covered = np.zeros(len(marks), dtype=bool)
         across = np.array([-axis[1], axis[0]])
         for a, b in ((strokes[0, :2], strokes[1, :2]), (strokes[2, :2], strokes[3, :2])):
             for s in np.linspace(0, 1, 200):  # the tool's footprint slides from a to b
-                centre = a + s * (b - a)
-                local = marks - centre
+                center = a + s * (b - a)
+                local = marks - center
                 covered |= (np.abs(local @ axis) <= reach[0]) & (np.abs(local @ across) <= reach[1])
         # The marks lie in a 9 x 13 cm patch; two swaths of a 7 cm tool cover nearly all of them.
         assert covered.mean() >= 0.75
@@ -65,7 +79,7 @@ def test_wipe_strokes_sweep_every_mark_with_the_tool():
 def test_on_surface_part_and_normalisation():
     path = np.array([[0, 0, 0.1], [0, 0, 0.042], [0.1, 0, 0.042], [0.1, 0, 0.1]])
     np.testing.assert_allclose(on_surface_part(path, 0.042), path[1:3])
-    uv = normalise_pixels(np.array([[0.0, 0.0], [224.0, 112.0], [-3.0, 300.0]]), 224, 224)
+    uv = normalize_pixels(np.array([[0.0, 0.0], [224.0, 112.0], [-3.0, 300.0]]), 224, 224)
     np.testing.assert_allclose(uv, [[0, 0], [1, 0.5], [0, 1]])
     assert uv.dtype == np.float32
 

@@ -9,23 +9,29 @@ from lerobot_a0.model.dit import AffordanceDiT, build_adaptor
 
 def make_dit(depth=2, **overrides):
     torch.manual_seed(0)
-    settings = dict(
-        num_waypoints=5, hidden_size=32, depth=depth, num_heads=4, ffn_hidden_size=32,
-        text_dim=12, image_dim=10, image_grid=(2, 3, 3),
-    )
+    settings = {
+        "num_waypoints": 5,
+        "hidden_size": 32,
+        "depth": depth,
+        "num_heads": 4,
+        "ffn_hidden_size": 32,
+        "text_dim": 12,
+        "image_dim": 10,
+        "image_grid": (2, 3, 3),
+    }
     settings.update(overrides)
     return AffordanceDiT(**settings)
 
 
 def inputs(batch=2, text_len=7, seed=0):
     g = torch.Generator().manual_seed(seed)
-    return dict(
-        noisy_waypoints=torch.randn(batch, 5, 2, generator=g),
-        timesteps=torch.tensor([10, 900])[:batch],
-        text_tokens=torch.randn(batch, text_len, 12, generator=g),
-        text_mask=torch.ones(batch, text_len, dtype=torch.bool),
-        image_tokens=torch.randn(batch, 18, 10, generator=g),
-    )
+    return {
+        "noisy_waypoints": torch.randn(batch, 5, 2, generator=g),
+        "timesteps": torch.tensor([10, 900])[:batch],
+        "text_tokens": torch.randn(batch, text_len, 12, generator=g),
+        "text_mask": torch.ones(batch, text_len, dtype=torch.bool),
+        "image_tokens": torch.randn(batch, 18, 10, generator=g),
+    }
 
 
 def randomise_decoder(model):
@@ -99,8 +105,14 @@ def test_waypoint_tokens_know_their_index():
 
 def test_position_embeddings_are_trained_and_text_longer_than_them_is_refused():
     model = make_dit(max_text_tokens=7)
-    trained = {name for name, parameter in model.named_parameters() if "pos_embed" in name and parameter.requires_grad}
+    trained = {
+        name
+        for name, parameter in model.named_parameters()
+        if "pos_embed" in name and parameter.requires_grad
+    }
     assert trained == {"sequence_pos_embed", "image_pos_embed", "text_pos_embed"}
     assert model(**inputs(text_len=7)).shape == (2, 5, 2)
-    with pytest.raises(ValueError, match=r"8 text tokens exceed the model's 7 text positions \(text_max_length\)"):
+    with pytest.raises(
+        ValueError, match=r"8 text tokens exceed the model's 7 text positions \(text_max_length\)"
+    ):
         model(**inputs(text_len=8))

@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 
 from lerobot_a0.configuration_a0 import A0Config
+from lerobot_a0.fixtures.policies import tiny_policy
 from lerobot_a0.model.parameters import count_network_parameters
-from lerobot_a0.model.testing import tiny_policy
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -18,7 +18,9 @@ def preset(name: str) -> A0Config:
     return A0Config(**{**settings, "device": "cpu"})
 
 
-def closed_form(d: int, depth: int, heads: int, text_dim: int, image_dim: int, image_tokens=2 * 27 * 27) -> int:
+def closed_form(
+    d: int, depth: int, heads: int, text_dim: int, image_dim: int, image_tokens=2 * 27 * 27
+) -> int:
     """The official A0 architecture counted by hand: qkv-biased attention with per-head RMS qk-norm,
     FFN of width d, mlp2x text/image adaptors, mlp3x waypoint adaptor, timestep MLP, MLP decoder,
     trainable position embeddings (6 sequence tokens, the image tokens, 1024 text positions)."""

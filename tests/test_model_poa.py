@@ -3,8 +3,8 @@
 import pytest
 import torch
 
+from lerobot_a0.fixtures.policies import random_batch, tiny_policy
 from lerobot_a0.model.conditioning import blank_like, position_offset_tokens, split_frames
-from lerobot_a0.model.testing import random_batch, tiny_policy
 
 
 def test_offset_tokens_are_difference_then_current():
@@ -47,8 +47,12 @@ def test_policy_conditions_on_twice_the_tokens_with_poa():
     with_poa = tiny_policy()
     without = tiny_policy(use_position_offset_attention=False)
     batch = random_batch(2, frames=2)
-    tokens_poa = with_poa._conditioning(*split_frames(batch["observation.images.front"]), batch["task"]).image_tokens
-    tokens_cur = without._conditioning(*split_frames(batch["observation.images.front"]), batch["task"]).image_tokens
+    tokens_poa = with_poa._conditioning(
+        *split_frames(batch["observation.images.front"]), batch["task"]
+    ).image_tokens
+    tokens_cur = without._conditioning(
+        *split_frames(batch["observation.images.front"]), batch["task"]
+    ).image_tokens
     grid = with_poa.image_encoder.grid
     assert tokens_poa.shape[1] == 2 * grid[0] * grid[1]
     assert tokens_cur.shape[1] == grid[0] * grid[1]
@@ -89,10 +93,15 @@ def test_dropped_previous_frames_are_the_current_frame_in_training():
     assert not torch.allclose(_loss(kept, batch), _loss(kept, static), atol=1e-4)
     policy.eval()  # never at inference: the real previous frame is used
     noise = torch.randn(3, 5, 2)
-    assert not torch.allclose(policy.predict_waypoints(batch, noise=noise), policy.predict_waypoints(static, noise=noise))
+    assert not torch.allclose(
+        policy.predict_waypoints(batch, noise=noise), policy.predict_waypoints(static, noise=noise)
+    )
 
 
 def test_drop_and_blank_probabilities_must_leave_room_for_each_other():
-    with pytest.raises(ValueError, match=r"previous_frame_drop_prob must be in \[0, 1 - previous_frame_blank_prob\], "
-                                         r"got 0.7 with previous_frame_blank_prob 0.4"):
+    with pytest.raises(
+        ValueError,
+        match=r"previous_frame_drop_prob must be in \[0, 1 - previous_frame_blank_prob\], "
+        r"got 0.7 with previous_frame_blank_prob 0.4",
+    ):
         tiny_policy(previous_frame_blank_prob=0.4, previous_frame_drop_prob=0.7)

@@ -4,7 +4,12 @@ import pytest
 import torch
 
 from lerobot_a0.model.factory import load_text_encoder
-from lerobot_a0.model.text import TextConditioner, TextEmbeddingCache, packaged_minilm_path, resolve_text_encoder
+from lerobot_a0.model.text import (
+    TextConditioner,
+    TextEmbeddingCache,
+    packaged_minilm_path,
+    resolve_text_encoder,
+)
 
 
 def minilm():
@@ -61,8 +66,8 @@ def test_each_distinct_instruction_is_encoded_once():
     texts = ["push the red square left", "slide the blue disc up", "push the red square left"]
     tokens, mask = conditioner(texts, "cpu")
     assert encoder.calls == [["push the red square left", "slide the blue disc up"]]
-    conditioner(["slide the blue disc up", "move the green disc to the down"], "cpu")
-    assert encoder.calls[1] == ["move the green disc to the down"]
+    conditioner(["slide the blue disc up", "move the green disc down"], "cpu")
+    assert encoder.calls[1] == ["move the green disc down"]
     # Padded batch: rows for the same text are identical, the mask marks each text's length.
     assert torch.equal(tokens[0], tokens[2])
     lengths = mask.sum(dim=1)

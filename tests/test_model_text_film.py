@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from lerobot_a0.configuration_a0 import A0Config
+from lerobot_a0.fixtures.policies import random_batch, tiny_policy
 from lerobot_a0.model.dit import AffordanceDiT
-from lerobot_a0.model.testing import random_batch, tiny_policy
 from lerobot_a0.model.vision import ConvImageEncoder
 
 
@@ -31,20 +31,23 @@ def test_pointer_is_the_expected_cell_centre_of_its_heat_map():
     encoder = ConvImageEncoder(32, (8, 16), text_dim=6, pointer_points=5)
     assert encoder.grid == (8, 8)
     # cell i of 8 over 32 px spans pixels [4i, 4i + 4): centre 4i + 1.5, normalised by 32
-    assert torch.allclose(encoder.cell_centres[0], torch.tensor([1.5 / 32, 1.5 / 32]))
+    assert torch.allclose(encoder.cell_centers[0], torch.tensor([1.5 / 32, 1.5 / 32]))
     assert torch.allclose(
-        encoder.cell_centres[8 * 2 + 5], torch.tensor([(4 * 5 + 1.5) / 32, (4 * 2 + 1.5) / 32])
+        encoder.cell_centers[8 * 2 + 5], torch.tensor([(4 * 5 + 1.5) / 32, (4 * 2 + 1.5) / 32])
     )
     tokens, pointer = encoder.encode(torch.rand(3, 3, 32, 32), torch.randn(3, 6))
     assert tokens.shape == (3, 64, 16) and pointer.shape == (3, 5, 2)
-    low, high = encoder.cell_centres.min(), encoder.cell_centres.max()
+    low, high = encoder.cell_centers.min(), encoder.cell_centers.max()
     assert ((pointer >= low) & (pointer <= high)).all()
     # A heat map that is one cell's spike points at exactly that cell's centre.
     with torch.no_grad():
         encoder.pointer_head.weight.zero_()
         encoder.pointer_head.bias.zero_()
-    assert torch.allclose(encoder.encode(torch.rand(1, 3, 32, 32), torch.randn(1, 6))[1],
-                          encoder.cell_centres.mean(dim=0).expand(1, 5, 2), atol=1e-6)
+    assert torch.allclose(
+        encoder.encode(torch.rand(1, 3, 32, 32), torch.randn(1, 6))[1],
+        encoder.cell_centers.mean(dim=0).expand(1, 5, 2),
+        atol=1e-6,
+    )
     with pytest.raises(ValueError, match="give text_dim with pointer_points > 0"):
         ConvImageEncoder(32, (8, 16), pointer_points=1)
 
@@ -55,10 +58,24 @@ def test_the_dit_reads_one_or_one_per_waypoint_pointer(pointer_waypoints):
     assert policy.image_encoder.pointer_head.out_channels == pointer_waypoints
     loss, metrics = policy.forward(random_batch(3))
     assert torch.isfinite(loss) and metrics["pointer_l1"] > 0
-    network = AffordanceDiT(num_waypoints=5, hidden_size=16, depth=1, num_heads=2, ffn_hidden_size=32, text_dim=6,
-                            image_dim=8, image_grid=(1, 2, 2), pointer_conditioning=True)
-    inputs = (torch.randn(3, 5, 2), torch.zeros(3, dtype=torch.long), torch.randn(3, 4, 6),
-              torch.ones(3, 4, dtype=torch.bool), torch.randn(3, 4, 8))
+    network = AffordanceDiT(
+        num_waypoints=5,
+        hidden_size=16,
+        depth=1,
+        num_heads=2,
+        ffn_hidden_size=32,
+        text_dim=6,
+        image_dim=8,
+        image_grid=(1, 2, 2),
+        pointer_conditioning=True,
+    )
+    inputs = (
+        torch.randn(3, 5, 2),
+        torch.zeros(3, dtype=torch.long),
+        torch.randn(3, 4, 6),
+        torch.ones(3, 4, dtype=torch.bool),
+        torch.randn(3, 4, 8),
+    )
     for count in (1, 5):
         assert network(*inputs, pointer=torch.zeros(3, count, 2)).shape == (3, 5, 2)
     with pytest.raises(ValueError, match=r"pointer must be \(B, 1, 2\) or \(B, 5, 2\), got \(3, 2, 2\)"):
@@ -95,7 +112,7 @@ def test_policy_trains_the_pointer_on_the_contact_label():
 
 def _still_scenes(count: int, seed: int) -> dict:
     """First frames of synthetic scenes (the named shape among distractors, nothing has moved)."""
-    from lerobot_a0.data.fixtures import synthetic_episode
+    from lerobot_a0.fixtures.synthetic_dataset import synthetic_episode
 
     rng = np.random.default_rng(seed)
     scenes = [synthetic_episode(rng, num_distractors=2) for _ in range(count)]
@@ -125,6 +142,24 @@ def test_pointer_fits_the_named_shapes_of_still_scenes():
         optimizer.step()
         errors.append(metrics["pointer_l1"])
     assert sum(errors[-10:]) / 10 < 0.5 * sum(errors[:10]) / 10
+
+
+def test_the_pointer_loss_is_the_contact_error_plus_the_mean_later_error():
+    policy = tiny_policy(conv_text_film=True, contact_pointer=True, pointer_waypoints=5)
+    with torch.no_grad():  # a flat heat map: every estimate is the mean cell center
+        policy.image_encoder.pointer_head.weight.zero_()
+        policy.image_encoder.pointer_head.bias.zero_()
+    batch = random_batch(2)
+    batch["observation.waypoints_mask"] = torch.tensor([[1.0, 1, 1, 0, 0], [1.0, 0, 0, 0, 0]])
+    pointer = policy.image_encoder.cell_centers.mean(dim=0).expand(2, 5, 2)
+    errors = (pointer - policy.letterbox.to_square(batch["observation.waypoints"])).abs().sum(dim=-1)
+    expected = torch.stack([errors[0, 0] + errors[0, 1:3].mean(), errors[1, 0]])
+    loss = policy._pointer_loss(
+        pointer, batch["observation.waypoints"], batch["observation.waypoints_mask"], reduction="none"
+    )
+    torch.testing.assert_close(loss, expected)
+    _, metrics = policy.forward(batch)
+    assert metrics["pointer_l1"] == pytest.approx(float(expected.mean()), rel=1e-5)
 
 
 def test_config_refuses_a_pointer_without_film_and_film_on_siglip():

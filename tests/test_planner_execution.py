@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from lerobot_a0.planner import available_planners, make_planner
-from lerobot_a0.planner import geometry as g
+from lerobot_a0.fixtures.planner_scenes import Box, render_box_scene
+from lerobot_a0.planner import available_planners, geometry as g, make_planner
 from lerobot_a0.planner.execution import ActionExecutionPlanner, PlanningError
-from lerobot_a0.planner.fixtures import Box, render_box_scene
 
 ROBOTS = ["panda", "kinova_gen3"]
 FPS = 10
@@ -29,7 +28,13 @@ def _uv(scene, world_points):
     return g.project(np.asarray(world_points, float), scene.intrinsics, scene.extrinsics) / 224.0
 
 
-PLACE_PATH = [[0.5, 0.1, 0.05], [0.49, 0.05, 0.13], [0.47, -0.03, 0.13], [0.45, -0.1, 0.1], [0.45, -0.15, 0.06]]
+PLACE_PATH = [
+    [0.5, 0.1, 0.05],
+    [0.49, 0.05, 0.13],
+    [0.47, -0.03, 0.13],
+    [0.45, -0.1, 0.1],
+    [0.45, -0.15, 0.06],
+]
 
 
 def _state(planner):
@@ -39,12 +44,20 @@ def _state(planner):
 
 def test_a_pick_and_place_plan_is_smooth_within_limits_and_reaches_its_keyframes(scene, planner):
     spec, kin = planner.robot.spec, planner.robot.kinematics
-    plan = planner.plan_episode(_uv(scene, PLACE_PATH), scene.depth, scene.intrinsics, scene.extrinsics,
-                                _state(planner), "put the red cube on the plate")
+    plan = planner.plan_episode(
+        _uv(scene, PLACE_PATH),
+        scene.depth,
+        scene.intrinsics,
+        scene.extrinsics,
+        _state(planner),
+        "put the red cube on the plate",
+    )
     actions = plan.actions
     assert actions.dtype == np.float32 and actions.shape[1] == 8 and np.isfinite(actions).all()
     joints = actions[:, :7].astype(np.float64)
-    assert np.all(joints >= spec.joint_limits[:, 0] - 1e-5) and np.all(joints <= spec.joint_limits[:, 1] + 1e-5)
+    assert np.all(joints >= spec.joint_limits[:, 0] - 1e-5) and np.all(
+        joints <= spec.joint_limits[:, 1] + 1e-5
+    )
     steps = np.abs(np.diff(np.vstack([spec.home, joints]), axis=0))
     assert np.all(steps <= spec.velocity_limits / FPS + 1e-4)
     # The contact is the cube's top; the grasp closes across it and sits inside it.
@@ -57,7 +70,9 @@ def test_a_pick_and_place_plan_is_smooth_within_limits_and_reaches_its_keyframes
     assert plan.waypoints_3d[-1][2] == pytest.approx(0.06, abs=0.004)
     np.testing.assert_allclose(plan.waypoints_3d[-1][:2], [0.45, -0.15], atol=0.01)
     release_pose = kin.forward(joints[plan.keyframe_step("release")])
-    np.testing.assert_allclose(release_pose[:3, 3], plan.waypoints_3d[-1] + plan.grasp.position - plan.contact, atol=0.002)
+    np.testing.assert_allclose(
+        release_pose[:3, 3], plan.waypoints_3d[-1] + plan.grasp.position - plan.contact, atol=0.002
+    )
     # Gripper: open on the way in, closed while carrying, open at the end.
     gripper = actions[:, 7]
     assert gripper[plan.keyframe_step("grasp")] == spec.gripper_open
@@ -70,8 +85,14 @@ def test_a_pick_and_place_plan_is_smooth_within_limits_and_reaches_its_keyframes
 def test_a_press_plan_pushes_the_closed_fingertips_past_the_contact(scene, planner):
     kin, spec = planner.robot.kinematics, planner.robot.spec
     top = [0.5, 0.1, 0.05]
-    plan = planner.plan_episode(_uv(scene, [top] * 5), scene.depth, scene.intrinsics, scene.extrinsics,
-                                _state(planner), "press the red button")
+    plan = planner.plan_episode(
+        _uv(scene, [top] * 5),
+        scene.depth,
+        scene.intrinsics,
+        scene.extrinsics,
+        _state(planner),
+        "press the red button",
+    )
     assert plan.interaction == "press" and plan.grasp is None
     assert [k.name for k in plan.keyframes] == ["pre-press", "touch", "press", "retreat"]
     press = kin.forward(plan.actions[plan.keyframe_step("press"), :7].astype(np.float64))
@@ -99,15 +120,20 @@ def test_the_planner_seam_batches_and_pads(scene):
     assert actions.shape == (2, max(len(p.actions) for p in plans), 8) and actions.dtype == torch.float32
     for b, plan in enumerate(plans):
         np.testing.assert_allclose(actions[b, : len(plan.actions)].numpy(), plan.actions)
-        np.testing.assert_allclose(actions[b, len(plan.actions) :].numpy(), np.broadcast_to(plan.actions[-1], (len(actions[b]) - len(plan.actions), 8)))
+        np.testing.assert_allclose(
+            actions[b, len(plan.actions) :].numpy(),
+            np.broadcast_to(plan.actions[-1], (len(actions[b]) - len(plan.actions), 8)),
+        )
     assert [p.interaction for p in plans] == ["grasp", "press"]
 
 
 def test_missing_observation_keys_are_named(scene):
     planner = ActionExecutionPlanner(robot="panda")
     with pytest.raises(KeyError, match=r"needs \['observation.depth'\].*camera_extrinsics and agent_pos"):
-        planner.plan(torch.zeros(1, 5, 2), {"observation.camera_intrinsics": 0, "observation.camera_extrinsics": 0,
-                                            "observation.state": 0})
+        planner.plan(
+            torch.zeros(1, 5, 2),
+            {"observation.camera_intrinsics": 0, "observation.camera_extrinsics": 0, "observation.state": 0},
+        )
 
 
 def test_a_contact_on_a_depth_hole_fails_clearly_or_holds(scene):
@@ -116,7 +142,9 @@ def test_a_contact_on_a_depth_hole_fails_clearly_or_holds(scene):
     uv = _uv(scene, PLACE_PATH)
     planner = ActionExecutionPlanner(robot="panda", fps=FPS)
     with pytest.raises(PlanningError, match=r"waypoint 0 \(the contact point, uv .*\): no valid depth"):
-        planner.plan_episode(uv, depth, scene.intrinsics, scene.extrinsics, _state(planner), "put it on the plate")
+        planner.plan_episode(
+            uv, depth, scene.intrinsics, scene.extrinsics, _state(planner), "put it on the plate"
+        )
     holding = ActionExecutionPlanner(robot="panda", fps=FPS, on_failure="hold")
     observation = {
         "observation.depth": torch.from_numpy(depth[None]),
@@ -127,7 +155,9 @@ def test_a_contact_on_a_depth_hole_fails_clearly_or_holds(scene):
     }
     actions = holding.plan(torch.tensor(uv[None], dtype=torch.float32), observation)
     assert actions.shape == (1, FPS, 8)
-    np.testing.assert_allclose(actions[0, :, :7].numpy(), np.broadcast_to(planner.robot.spec.home, (FPS, 7)), atol=1e-6)
+    np.testing.assert_allclose(
+        actions[0, :, :7].numpy(), np.broadcast_to(planner.robot.spec.home, (FPS, 7)), atol=1e-6
+    )
     assert "no valid depth" in holding.last_failures[0]
 
 
@@ -135,7 +165,9 @@ def test_a_contact_on_the_bare_table_has_no_grasp(scene):
     planner = ActionExecutionPlanner(robot="panda", fps=FPS)
     uv = _uv(scene, [[0.3, 0.3, 0.0]] * 5)
     with pytest.raises(PlanningError, match="no feasible grasp around the contact point"):
-        planner.plan_episode(uv, scene.depth, scene.intrinsics, scene.extrinsics, _state(planner), "pick up the cup")
+        planner.plan_episode(
+            uv, scene.depth, scene.intrinsics, scene.extrinsics, _state(planner), "pick up the cup"
+        )
 
 
 def test_bad_arguments_are_refused():
@@ -150,15 +182,27 @@ def test_waypoints_on_the_image_border_are_lifted_not_refused(scene):
     uv = _uv(scene, PLACE_PATH)
     uv[-1] = [1.0, 1.0]  # allowed by the contract; pixel (224, 224) itself is half a pixel off the image
     with pytest.raises(PlanningError) as failure:  # the table corner there is out of the Panda's reach
-        planner.plan_episode(uv, scene.depth, scene.intrinsics, scene.extrinsics, _state(planner),
-                             "put the red cube on the plate")
+        planner.plan_episode(
+            uv,
+            scene.depth,
+            scene.intrinsics,
+            scene.extrinsics,
+            _state(planner),
+            "put the red cube on the plate",
+        )
     assert "waypoint 4" in str(failure.value) and "cannot reach" in str(failure.value)
     assert "outside the 224x224 depth image" not in str(failure.value)
 
 
 def test_an_unreachable_retreat_ends_the_plan_at_the_release(scene):
     planner = ActionExecutionPlanner(robot="panda", fps=FPS, motion={"retreat_distance": 1.5})
-    plan = planner.plan_episode(_uv(scene, PLACE_PATH), scene.depth, scene.intrinsics, scene.extrinsics,
-                                _state(planner), "put the red cube on the plate")
+    plan = planner.plan_episode(
+        _uv(scene, PLACE_PATH),
+        scene.depth,
+        scene.intrinsics,
+        scene.extrinsics,
+        _state(planner),
+        "put the red cube on the plate",
+    )
     assert plan.keyframes[-1].name == "release"
     assert plan.actions[-1, 7] == planner.robot.spec.gripper_open

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from lerobot_a0.camera import pixels_to_uv, uv_to_pixels
+from lerobot_a0.fixtures.planner_scenes import Box, render_box_scene
 from lerobot_a0.planner import geometry as g
-from lerobot_a0.planner.fixtures import Box, render_box_scene
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +18,7 @@ def test_table_points_deproject_within_3mm_at_224px(scene):
     origin, _ = g.pixel_rays(np.zeros((1, 2)), scene.intrinsics, scene.extrinsics)
     errors = []
     for uv in rng.uniform(0.02, 0.98, size=(300, 2)):
-        pixel = g.uv_to_pixels(uv, 224, 224)
+        pixel = uv_to_pixels(uv, 224, 224)
         _, direction = g.pixel_rays(pixel[None], scene.intrinsics, scene.extrinsics)
         truth = g.ray_at_height(origin, direction[0], 0.0)  # where the ray meets the table top
         if truth is None or np.abs(truth[:2] - [0.5, 0.0]).max() > 0.55:
@@ -41,10 +42,10 @@ def test_waypoint_uv_maps_to_the_pixel_with_its_centre_there():
     depth = np.full((40, 60), 2.0)
     depth[20, 10] = 1.0  # pixel (x=10, y=20)
     uv = np.array([10 / 60, 20 / 40])
-    pixel = g.uv_to_pixels(uv, 60, 40)
+    pixel = uv_to_pixels(uv, 60, 40)
     np.testing.assert_allclose(pixel, [10, 20])
     assert g.depth_at(depth, pixel) == 1.0
-    np.testing.assert_allclose(g.pixels_to_uv(pixel, 60, 40), uv)
+    np.testing.assert_allclose(pixels_to_uv(pixel, 60, 40), uv)
 
 
 def test_bilinear_depth_on_a_plane_but_not_across_an_edge():
@@ -66,7 +67,9 @@ def test_a_hole_at_the_pixel_uses_the_median_of_its_valid_neighbours(bad):
 
 def test_no_valid_depth_names_the_pixel_and_the_fix():
     depth = np.zeros((20, 20))
-    with pytest.raises(g.DepthLookupError, match=r"no valid depth within 4 px of pixel \(9\.0, 9\.0\).*aligned with the RGB"):
+    with pytest.raises(
+        g.DepthLookupError, match=r"no valid depth within 4 px of pixel \(9\.0, 9\.0\).*aligned with the RGB"
+    ):
         g.depth_at(depth, (9.0, 9.0))
     with pytest.raises(g.DepthLookupError, match=r"pixel \(25\.0, 3\.0\) is outside the 20x20 depth image"):
         g.depth_at(np.ones((20, 20)), (25.0, 3.0))

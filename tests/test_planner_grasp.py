@@ -3,18 +3,25 @@
 import numpy as np
 import pytest
 
+from lerobot_a0.fixtures.planner_scenes import Box, render_box_scene
 from lerobot_a0.planner import geometry as g
-from lerobot_a0.planner.fixtures import Box, render_box_scene
-from lerobot_a0.planner.grasp import GripperGeometry, NoGraspFoundError, rank_grasps, sample_grasps, select_grasp
+from lerobot_a0.planner.grasp import (
+    GripperGeometry,
+    NoGraspFoundError,
+    rank_grasps,
+    sample_grasps,
+    select_grasp,
+)
 
-GRIPPER = GripperGeometry(max_opening=0.08, finger_width=0.02, finger_thickness=0.012, finger_length=0.05,
-                          tip_clearance=0.01)
+GRIPPER = GripperGeometry(
+    max_opening=0.08, finger_width=0.02, finger_thickness=0.012, finger_length=0.05, tip_clearance=0.01
+)
 
 
 def _cloud_and_contact(view, top_point):
     pixel = g.project(np.asarray(top_point)[None], view.intrinsics, view.extrinsics)[0]
     contact = g.lift_pixels(pixel[None], view.depth, view.intrinsics, view.extrinsics)[0]
-    points, _ = g.point_cloud(view.depth, view.intrinsics, view.extrinsics, centre=pixel, radius_px=40)
+    points, _ = g.point_cloud(view.depth, view.intrinsics, view.extrinsics, center=pixel, radius_px=40)
     points = points[np.linalg.norm(points - contact, axis=1) < 0.1]
     camera = g.as_extrinsics(view.extrinsics)[:3, 3]
     return points, contact, camera
@@ -52,7 +59,9 @@ def test_a_contact_on_the_bare_table_has_no_grasp():
 
 def test_a_close_neighbour_blocks_the_jaws_on_its_side():
     # A cube with a tall neighbour 2 cm away along y: only jaws closing along x fit.
-    view = render_box_scene([Box((0.5, 0.0, 0.02), (0.02, 0.02, 0.02)), Box((0.5, 0.06, 0.04), (0.02, 0.02, 0.04))])
+    view = render_box_scene(
+        [Box((0.5, 0.0, 0.02), (0.02, 0.02, 0.02)), Box((0.5, 0.06, 0.04), (0.02, 0.02, 0.04))]
+    )
     points, contact, camera = _cloud_and_contact(view, (0.5, 0.0, 0.04))
     candidates = sample_grasps(points, contact, camera, GRIPPER)
     assert candidates
@@ -76,6 +85,8 @@ def test_ranking_prefers_the_candidate_nearest_the_contact_and_the_least_wrist_t
     assert distances[0] == pytest.approx(min(distances), abs=0.003)
     # A cube can be held along x or y; the wrist's current yaw decides.
     for yaw in (0.0, np.pi / 2):
-        reference = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]]) @ np.diag([1, -1, -1])
+        reference = np.array(
+            [[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]]
+        ) @ np.diag([1, -1, -1])
         best = rank_grasps(candidates, contact, reference)[0]
         assert best.closing @ reference[:, 0] > 0.95

@@ -17,8 +17,13 @@ A, C, T = HeightLevel.ABOVE_TARGET, HeightLevel.AT_CONTACT_LEVEL, HeightLevel.AT
 
 
 def _query(instruction, interaction="grasp", count=4):
-    return HeightQuery(instruction=instruction, interaction=interaction, contact=np.array([0.5, 0.0, 0.05]),
-                       support_height=0.0, surface_points=np.zeros((count, 3)))
+    return HeightQuery(
+        instruction=instruction,
+        interaction=interaction,
+        contact=np.array([0.5, 0.0, 0.05]),
+        support_height=0.0,
+        surface_points=np.zeros((count, 3)),
+    )
 
 
 @pytest.mark.parametrize(
@@ -44,8 +49,13 @@ def test_levels_become_points_on_the_rays():
     camera = np.array([1.0, 0.0, 1.0])
     surfaces = np.array([[0.4, 0.0, 0.0], [0.3, 0.0, 0.02], [0.2, 0.0, 0.02]])  # table, then a 2 cm plate
     directions = (surfaces - camera) / np.linalg.norm(surfaces - camera, axis=1, keepdims=True)
-    query = HeightQuery("put it on the plate", "grasp", contact=np.array([0.5, 0.0, 0.04]), support_height=0.0,
-                        surface_points=surfaces)
+    query = HeightQuery(
+        "put it on the plate",
+        "grasp",
+        contact=np.array([0.5, 0.0, 0.04]),
+        support_height=0.0,
+        surface_points=surfaces,
+    )
     points = resolve_heights([C, A, T], camera, directions, query, clearance=0.1)
     np.testing.assert_allclose(points[:, 2], [0.04, 0.02 + 0.04 + 0.1, 0.02 + 0.04])
     for point, direction in zip(points, directions, strict=True):  # still seen at the waypoint's pixel

@@ -51,7 +51,10 @@ def test_an_unreachable_pose_names_the_keyframe_and_the_residual(robot):
     kin = robot.kinematics
     target = kin.forward(robot.spec.home)
     target[:3, 3] = [1.6, 0.0, 0.3]  # beyond either arm's reach
-    with pytest.raises(UnreachablePoseError, match=r"keyframe 'grasp': the TCP cannot reach \[1\.6, 0\.0, 0\.3\] \(residual \d+\.\d mm"):
+    with pytest.raises(
+        UnreachablePoseError,
+        match=r"keyframe 'grasp': the TCP cannot reach \[1\.6, 0\.0, 0\.3\] \(residual \d+\.\d mm",
+    ):
         kin.follow(robot.spec.home, target[None], 0.1, labels=["keyframe 'grasp'"])
 
 
@@ -62,7 +65,9 @@ def test_a_branch_switch_is_refused():
     try:
         target = kin.forward(robot.spec.home)
         target[:3, 3] += [0.2, 0.2, -0.2]
-        with pytest.raises(JointJumpError, match=r"pose 0: joint panda_joint\d would move .* rad in one 0\.050 s step"):
+        with pytest.raises(
+            JointJumpError, match=r"pose 0: joint panda_joint\d would move .* rad in one 0\.050 s step"
+        ):
             kin.follow(robot.spec.home, target[None], 0.05)
     finally:
         kin.settings.max_subdivisions = 16

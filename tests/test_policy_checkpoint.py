@@ -7,8 +7,8 @@ import torch
 from lerobot.policies.factory import make_pre_post_processors
 from safetensors.torch import load_file
 
+from lerobot_a0.fixtures.policies import random_batch, tiny_policy
 from lerobot_a0.modeling_a0 import A0Policy
-from lerobot_a0.model.testing import random_batch, tiny_policy
 
 
 def test_round_trip_gives_identical_predictions(tmp_path):

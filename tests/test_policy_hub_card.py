@@ -7,8 +7,8 @@ from unittest import mock
 from lerobot.configs.default import DatasetConfig
 from lerobot.configs.train import TrainPipelineConfig
 
+from lerobot_a0.fixtures.policies import tiny_config, tiny_policy
 from lerobot_a0.model.card import preset_name, render_model_card, template_path
-from lerobot_a0.model.testing import tiny_config, tiny_policy
 
 
 class FakeMeta:
@@ -24,7 +24,9 @@ class FakeMeta:
 def test_push_to_hub_uploads_the_a0_card():
     policy = tiny_policy()
     policy.config.repo_id = "someone/a0-tiny-synthetic"
-    cfg = TrainPipelineConfig(dataset=DatasetConfig(repo_id="lerobot_a0/synthetic"), policy=policy.config, steps=300)
+    cfg = TrainPipelineConfig(
+        dataset=DatasetConfig(repo_id="lerobot_a0/synthetic"), policy=policy.config, steps=300
+    )
     uploaded = {}
 
     def upload_folder(repo_id, folder_path, **kwargs):
@@ -59,8 +61,13 @@ def test_push_to_hub_uploads_the_a0_card():
 
 def test_presets_are_named_on_the_card():
     assert preset_name(tiny_config()) == "a0_tiny"
-    assert preset_name(tiny_config(vision_encoder="siglip", hidden_size=2048, depth=28, num_heads=32)) == "a0_1b"
-    assert preset_name(tiny_config(vision_encoder="siglip", hidden_size=1024, depth=14, num_heads=32)) == "a0_170m"
+    assert (
+        preset_name(tiny_config(vision_encoder="siglip", hidden_size=2048, depth=28, num_heads=32)) == "a0_1b"
+    )
+    assert (
+        preset_name(tiny_config(vision_encoder="siglip", hidden_size=1024, depth=14, num_heads=32))
+        == "a0_170m"
+    )
 
 
 def test_card_renders_without_training_metadata():

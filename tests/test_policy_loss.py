@@ -3,8 +3,8 @@
 import pytest
 import torch
 
+from lerobot_a0.fixtures.policies import random_batch, tiny_policy
 from lerobot_a0.model.metrics import waypoint_mae_px
-from lerobot_a0.model.testing import random_batch, tiny_policy
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +92,11 @@ def test_metrics_are_in_pixels_of_the_original_frame(policy):
 def test_history_batches_use_the_current_frame_label(policy):
     single = random_batch(2)
     history = dict(single)
-    history["observation.waypoints"] = torch.stack([torch.rand(2, 5, 2), single["observation.waypoints"]], dim=1)
-    history["observation.waypoints_mask"] = torch.stack([torch.zeros(2, 5), single["observation.waypoints_mask"]], dim=1)
+    history["observation.waypoints"] = torch.stack(
+        [torch.rand(2, 5, 2), single["observation.waypoints"]], dim=1
+    )
+    history["observation.waypoints_mask"] = torch.stack(
+        [torch.zeros(2, 5), single["observation.waypoints_mask"]], dim=1
+    )
     assert torch.equal(policy._labels(history)[0], single["observation.waypoints"])
     assert torch.equal(policy._labels(history)[1], single["observation.waypoints_mask"])

@@ -2,8 +2,8 @@
 
 import torch
 
+from lerobot_a0.fixtures.policies import random_batch, tiny_policy
 from lerobot_a0.planner import Planner, register_planner
-from lerobot_a0.model.testing import random_batch, tiny_policy
 
 
 @register_planner("test_recording_planner")
@@ -26,8 +26,11 @@ class RecordingPlanner(Planner):
 
 def observation(batch_size=2, seed=0):
     batch = random_batch(batch_size, seed=seed)
-    return {"observation.images.front": batch["observation.images.front"], "task": batch["task"],
-            "observation.state": torch.zeros(batch_size, 3)}
+    return {
+        "observation.images.front": batch["observation.images.front"],
+        "task": batch["task"],
+        "observation.state": torch.zeros(batch_size, 3),
+    }
 
 
 def test_default_planner_returns_the_flattened_waypoints():

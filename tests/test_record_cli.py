@@ -1,5 +1,7 @@
 """lerobot-a0-record: expert demonstrations as a LeRobot dataset in the A0 data contract."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -35,15 +37,32 @@ def test_labels_follow_the_point_through_the_waypoints_still_ahead():
 
 def test_record_writes_resumes_and_refuses_to_overwrite(tmp_path, capsys):
     root = tmp_path / "demos"
-    args = ["--output", str(root), "--tasks", "press_button", "--robot", "panda", "--episodes", "1", "--no-progress"]
+    args = [
+        "--output",
+        str(root),
+        "--tasks",
+        "press_button",
+        "--robot",
+        "panda",
+        "--episodes",
+        "1",
+        "--no-progress",
+    ]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "| press_button | 1/1 | 0 | 0 |" in out
 
     dataset = _load(root)
     assert dataset.meta.total_episodes == 1
-    for key in ("observation.images.front", "observation.waypoints", "observation.waypoints_mask", "observation.state",
-                "action", "observation.camera_intrinsics", "observation.camera_extrinsics"):
+    for key in (
+        "observation.images.front",
+        "observation.waypoints",
+        "observation.waypoints_mask",
+        "observation.state",
+        "action",
+        "observation.camera_intrinsics",
+        "observation.camera_extrinsics",
+    ):
         assert key in dataset.meta.features
     assert dataset.meta.features["observation.waypoints"]["shape"] == (5, 2)
     first = dataset[0]
@@ -60,10 +79,21 @@ def test_record_writes_resumes_and_refuses_to_overwrite(tmp_path, capsys):
         rollout = expert.rollout(0)
         np.testing.assert_allclose(first["observation.waypoints"][0].numpy(), rollout.waypoints[0], atol=2e-3)
         actions = np.stack([dataset[i]["action"].numpy() for i in range(dataset.meta.total_frames)])
-        np.testing.assert_allclose(actions, np.concatenate([rollout.plan.actions, np.repeat(rollout.plan.actions[-1:], len(actions) - len(rollout.plan.actions), axis=0)]), atol=1e-6)
+        np.testing.assert_allclose(
+            actions,
+            np.concatenate(
+                [
+                    rollout.plan.actions,
+                    np.repeat(rollout.plan.actions[-1:], len(actions) - len(rollout.plan.actions), axis=0),
+                ]
+            ),
+            atol=1e-6,
+        )
     finally:
         env.close()
-    np.testing.assert_allclose(first["observation.state"][:7].numpy(), expert.planner.robot.spec.home, atol=1e-3)
+    np.testing.assert_allclose(
+        first["observation.state"][:7].numpy(), expert.planner.robot.spec.home, atol=1e-3
+    )
 
     # Without --resume the folder is left alone.
     assert main(args) == 1
@@ -73,10 +103,12 @@ def test_record_writes_resumes_and_refuses_to_overwrite(tmp_path, capsys):
     assert "| press_button | 1/1 | 0 | 1 |" in capsys.readouterr().out
     dataset = _load(root)
     assert dataset.meta.total_episodes == 2
-    import json
 
     bookkeeping = json.loads((root / "meta" / "a0_episodes.json").read_text())
-    assert bookkeeping["source_ids"] == [source_id("press_button", "panda", 0), source_id("press_button", "panda", 1)]
+    assert bookkeeping["source_ids"] == [
+        source_id("press_button", "panda", 0),
+        source_id("press_button", "panda", 1),
+    ]
 
 
 def test_unknown_tasks_are_refused(tmp_path, capsys):

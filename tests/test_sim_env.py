@@ -1,13 +1,15 @@
 """A0TabletopEnv: observations, actions, camera geometry and LeRobot / gymnasium registration."""
 
+from dataclasses import dataclass
+
 import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
 
 import lerobot_a0  # noqa: F401  (registers the env)
+from lerobot_a0.camera import deproject, intrinsics_from_fovy, project
 from lerobot_a0.sim import GYM_ID, A0TabletopEnvConfig
-from lerobot_a0.sim.camera import deproject, intrinsics_from_fovy, project
 from lerobot_a0.sim.env import A0TabletopEnv
 from lerobot_a0.sim.scene import CAMERA_NAME
 
@@ -39,7 +41,7 @@ def test_observation_layout_and_dtypes(env):
     np.testing.assert_allclose(obs["agent_pos"][:7], env.robot_spec.home, atol=1e-3)
     assert obs["agent_pos"][7] == pytest.approx(env.robot_spec.max_opening, abs=1e-4)
     assert info["is_success"] is False
-    assert 0.3 < obs["depth"].min() and obs["depth"].max() < 10.0  # metres; the floor fills the view
+    assert obs["depth"].min() > 0.3 and obs["depth"].max() < 10.0  # metres; the floor fills the view
     np.testing.assert_array_equal(env.render(), obs["pixels"]["front"])
     assert env.metadata["render_fps"] == 10
 
@@ -75,7 +77,7 @@ def test_extrinsics_are_opencv_camera_to_world(env):
 def test_projected_point_lands_on_the_pixel_where_it_renders(env):
     env.reset(seed=2)
     segmentation = _segmentation(env)
-    for k in range(len(env.episode.colours)):
+    for k in range(len(env.episode.colors)):
         cap = env.model.geom(f"button{k}_cap").id
         top = env.data.geom_xpos[cap] + [0, 0, 0.01]
         u, v = np.round(env.project_points(top[None])[0]).astype(int)
@@ -88,7 +90,9 @@ def test_deprojecting_table_pixels_from_rendered_depth_within_3mm(env):
     obs, _ = env.reset(seed=0)
     segmentation = _segmentation(env)
     table = env.model.geom("table_top").id
-    rows, cols = np.nonzero((segmentation[..., 0] == table) & (segmentation[..., 1] == mujoco.mjtObj.mjOBJ_GEOM))
+    rows, cols = np.nonzero(
+        (segmentation[..., 0] == table) & (segmentation[..., 1] == mujoco.mjtObj.mjOBJ_GEOM)
+    )
     assert len(rows) > 5000
     pixels = np.stack([cols, rows], axis=1).astype(float)
     k = obs["camera_intrinsics"].reshape(3, 3).astype(float)
@@ -135,7 +139,10 @@ def test_actions_are_clipped_to_the_joint_limits(env):
 
 def test_bad_actions_are_refused(env):
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"Expected an action of shape \(8,\) \(7 joint targets \+ 1 gripper command\), got \(7,\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"Expected an action of shape \(8,\) \(7 joint targets \+ 1 gripper command\), got \(7,\)",
+    ):
         env.step(np.zeros(7))
     with pytest.raises(ValueError, match="non-finite"):
         env.step(np.full(8, np.nan))
@@ -188,8 +195,14 @@ def test_lerobot_make_env_and_preprocess_observation():
     from lerobot.envs.factory import make_env, make_env_config
     from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 
-    cfg = make_env_config("a0_tabletop", task="place_object", robot="kinova_gen3", episode_length=5,
-                          observation_height=64, observation_width=80)
+    cfg = make_env_config(
+        "a0_tabletop",
+        task="place_object",
+        robot="kinova_gen3",
+        episode_length=5,
+        observation_height=64,
+        observation_width=80,
+    )
     assert isinstance(cfg, A0TabletopEnvConfig)
     assert cfg.gym_kwargs["max_episode_steps"] == 5 and cfg.gym_kwargs["robot"] == "kinova_gen3"
     vec = make_env(cfg, n_envs=2)["a0_tabletop"][0]
@@ -200,25 +213,34 @@ def test_lerobot_make_env_and_preprocess_observation():
     assert batch["observation.state"].shape == (2, 8)
     assert batch["observation.camera_intrinsics"].shape == (2, 9)
     assert batch["observation.camera_extrinsics"].shape == (2, 16)
-    assert len(set(vec.call("task_description"))) >= 1 and vec.call("task") == ("place_object", "place_object")
+    assert len(set(vec.call("task_description"))) >= 1 and vec.call("task") == (
+        "place_object",
+        "place_object",
+    )
     assert vec.call("_max_episode_steps") == (5, 5)
     features = env_to_policy_features(cfg)
     assert features["observation.images.front"].shape == (3, 64, 80)
-    assert set(features) == {"action", "observation.state", "observation.images.front", "observation.depth",
-                             "observation.camera_intrinsics", "observation.camera_extrinsics"}
+    assert set(features) == {
+        "action",
+        "observation.state",
+        "observation.images.front",
+        "observation.depth",
+        "observation.camera_intrinsics",
+        "observation.camera_extrinsics",
+    }
     vec.close()
 
 
 def test_env_config_refuses_unknown_choices():
-    with pytest.raises(ValueError, match=r"Unknown robot 'ur5'; choose one of \['panda', 'kinova_gen3'\] \(--env.robot\)"):
+    with pytest.raises(
+        ValueError, match=r"Unknown robot 'ur5'; choose one of \['panda', 'kinova_gen3'\] \(--env.robot\)"
+    ):
         A0TabletopEnvConfig(robot="ur5")
     with pytest.raises(ValueError, match=r"Unknown a0_tabletop task 'fold_towel'"):
         A0TabletopEnvConfig(task="fold_towel")
 
 
 def test_cli_flags_parse_into_the_env_config():
-    from dataclasses import dataclass
-
     import draccus
     from lerobot.envs.configs import EnvConfig
 
@@ -228,12 +250,23 @@ def test_cli_flags_parse_into_the_env_config():
 
     cfg = draccus.parse(
         EvalLike,
-        args=["--env.type=a0_tabletop", "--env.task=open_drawer", "--env.robot=kinova_gen3", "--env.episode_length=50"],
+        args=[
+            "--env.type=a0_tabletop",
+            "--env.task=open_drawer",
+            "--env.robot=kinova_gen3",
+            "--env.episode_length=50",
+        ],
     )
     assert isinstance(cfg.env, A0TabletopEnvConfig)
     assert cfg.env.gym_kwargs == {
-        "task": "open_drawer", "robot": "kinova_gen3", "fps": 10, "observation_height": 224,
-        "observation_width": 224, "obs_mode": "rgbd", "render_mode": "rgb_array", "terminate_on_success": True,
+        "task": "open_drawer",
+        "robot": "kinova_gen3",
+        "fps": 10,
+        "observation_height": 224,
+        "observation_width": 224,
+        "obs_mode": "rgbd",
+        "render_mode": "rgb_array",
+        "terminate_on_success": True,
         "max_episode_steps": 50,
     }
 
@@ -244,8 +277,9 @@ def test_render_task_pictures_with_the_oracle_drawn(tmp_path):
     from lerobot_a0.sim.render_tasks import draw_oracle, render_task_pictures
 
     plain = render_task_pictures(tmp_path / "plain", seed=1, size=112, tasks=["place_object", "press_button"])
-    drawn = render_task_pictures(tmp_path / "drawn", seed=1, size=112, annotate=draw_oracle,
-                                 tasks=["place_object", "press_button"])
+    drawn = render_task_pictures(
+        tmp_path / "drawn", seed=1, size=112, annotate=draw_oracle, tasks=["place_object", "press_button"]
+    )
     assert [p.name for p in drawn] == ["place_object.png", "press_button.png"]
     for a, b in zip(plain, drawn, strict=True):
         image_a, image_b = np.asarray(Image.open(a)), np.asarray(Image.open(b))

@@ -6,8 +6,8 @@ import pytest
 from gymnasium.utils import seeding
 
 import lerobot_a0.sim.tasks as tasks
+from lerobot_a0.robots import get_robot_spec
 from lerobot_a0.sim.env import A0TabletopEnv
-from lerobot_a0.sim.robots import get_robot_spec
 from lerobot_a0.sim.tasks import LayoutError, make_task
 from lerobot_a0.sim.tasks.base import sample_layout
 from lerobot_a0.sim.tasks.open_drawer import CABINET_HALF_DEPTH, DRAWER_TRAVEL, FIN_HALF, PULL_FRACTION
@@ -18,19 +18,29 @@ REDRAWN_SEEDS = [339, 1233, 1270, 2431, 3976, 4515, 4600]
 
 # Instruction and object centres, recorded with the code before redrawing was added.
 BEFORE = {
-    ("place_object", 0): ("pick up the blue cylinder and put it on the plate",
-                          [[0.614369, -0.223879], [0.616217, 0.019901], [0.435908, -0.03711]]),
-    ("place_object", 1000): ("pick up the yellow cylinder and put it on the plate",
-                             [[0.419479, -0.148868], [0.654879, 0.081599], [0.540021, 0.07325]]),
+    ("place_object", 0): (
+        "pick up the blue cylinder and put it on the plate",
+        [[0.614369, -0.223879], [0.616217, 0.019901], [0.435908, -0.03711]],
+    ),
+    ("place_object", 1000): (
+        "pick up the yellow cylinder and put it on the plate",
+        [[0.419479, -0.148868], [0.654879, 0.081599], [0.540021, 0.07325]],
+    ),
     ("open_drawer", 0): ("open the blue drawer", [[0.582551, 0.129194], [0.349062, -0.180344]]),
     ("open_drawer", 1000): ("open the yellow drawer", [[0.438207, 0.070678]]),
-    ("press_button", 0): ("press the blue button",
-                          [[0.632082, 0.051185], [0.340876, 0.171554], [0.513268, -0.096138]]),
+    ("press_button", 0): (
+        "press the blue button",
+        [[0.632082, 0.051185], [0.340876, 0.171554], [0.513268, -0.096138]],
+    ),
     ("press_button", 1000): ("push down the yellow button", [[0.509203, -0.148303], [0.430095, 0.121767]]),
-    ("wipe_board", 0): ("erase the marks on the board with the blue eraser",
-                        [[0.549531, 0.025593], [0.340876, 0.171554], [0.620475, -0.211887]]),
-    ("wipe_board", 1000): ("erase the marks on the board with the yellow eraser",
-                           [[0.462924, -0.052429], [0.616391, 0.146579]]),
+    ("wipe_board", 0): (
+        "erase the marks on the board with the blue eraser",
+        [[0.549531, 0.025593], [0.340876, 0.171554], [0.620475, -0.211887]],
+    ),
+    ("wipe_board", 1000): (
+        "erase the marks on the board with the yellow eraser",
+        [[0.462924, -0.052429], [0.616391, 0.146579]],
+    ),
 }
 
 
@@ -45,21 +55,21 @@ def draw(task, seed, robot):
     return make_task(task, rng, robot)
 
 
-def centres(episode) -> list[np.ndarray]:
+def centers(episode) -> list[np.ndarray]:
     """Every placed element's (x, y), in a fixed order per task."""
     if episode.name == "place_object":
         placed = [episode.plate_xy] + [o.xy for o in episode.objects]
     elif episode.name == "open_drawer":
-        placed = [episode.centre]
+        placed = [episode.center]
     elif episode.name == "press_button":
-        placed = list(episode.centres)
+        placed = list(episode.centers)
     else:
         placed = [episode.board_xy, episode.eraser_xy]
     return placed + [o.xy for o in getattr(episode, "distractors", [])]
 
 
 def fingerprint(episode):
-    return episode.instruction, np.round(centres(episode), 6).tolist()
+    return episode.instruction, np.round(centers(episode), 6).tolist()
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -73,7 +83,7 @@ def test_same_seed_same_scene(task, panda):
     for seed in [0, 1, 1000, *REDRAWN_SEEDS[:3]]:
         first, second = draw(task, seed, panda), draw(task, seed, panda)
         assert fingerprint(first) == fingerprint(second)
-        assert np.array_equal(np.asarray(centres(first)), np.asarray(centres(second)))
+        assert np.array_equal(np.asarray(centers(first)), np.asarray(centers(second)))
 
 
 @pytest.mark.parametrize(("task", "seed"), list(BEFORE))
@@ -81,7 +91,7 @@ def test_seeds_that_fitted_keep_their_scene(task, seed, panda):
     instruction, expected = BEFORE[(task, seed)]
     episode = draw(task, seed, panda)
     assert episode.instruction == instruction
-    np.testing.assert_allclose(centres(episode), expected, atol=1e-6)
+    np.testing.assert_allclose(centers(episode), expected, atol=1e-6)
 
 
 def test_scene_does_not_depend_on_the_robot(panda):
@@ -94,12 +104,12 @@ def test_scene_does_not_depend_on_the_robot(panda):
 @pytest.mark.parametrize("seed", REDRAWN_SEEDS)
 def test_redrawn_drawer_scenes_keep_their_distractors_clear(seed, panda):
     episode = draw("open_drawer", seed, panda)
-    handle = episode.centre + (CABINET_HALF_DEPTH + FIN_HALF[0]) * episode.pull_direction
+    handle = episode.center + (CABINET_HALF_DEPTH + FIN_HALF[0]) * episode.pull_direction
     pulled = handle + PULL_FRACTION * DRAWER_TRAVEL * episode.pull_direction
-    placed = [(episode.centre, 0.2), (handle, 0.08), (pulled, 0.1)]
+    placed = [(episode.center, 0.2), (handle, 0.08), (pulled, 0.1)]
     for obj in episode.distractors:
-        for centre, radius in placed:
-            assert np.linalg.norm(obj.xy - centre) >= radius + obj.footprint_radius + 0.03 - 1e-9
+        for center, radius in placed:
+            assert np.linalg.norm(obj.xy - center) >= radius + obj.footprint_radius + 0.03 - 1e-9
         placed.append((obj.xy, obj.footprint_radius))
 
 

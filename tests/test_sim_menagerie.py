@@ -1,4 +1,4 @@
-"""MENAGERIE_ROOT: a local mujoco_menagerie checkout supplies the arms (`lerobot_a0.sim.robots.menagerie`).
+"""MENAGERIE_ROOT: a local mujoco_menagerie checkout supplies the arms (`lerobot_a0.robots.menagerie`).
 
 No checkout is available offline, so most tests write a stand-in in tmp_path with menagerie's file
 layout and element names (franka_emika_panda/panda.xml with the Franka Hand's tendon actuator,
@@ -20,12 +20,12 @@ import pytest
 from robot_checks import assert_reaches_nearby_targets, worst_tcp_drift
 
 from lerobot_a0.planner.robot import load_robot
+from lerobot_a0.robots import get_robot_spec
+from lerobot_a0.robots.kinematics import chain_from_classic_dh, chain_from_modified_dh, matrix_to_quat
+from lerobot_a0.robots.kinova_gen3 import GEN3_BASE, GEN3_DH
+from lerobot_a0.robots.panda import PANDA_DH, PANDA_FLANGE, PANDA_JOINT_LIMITS
 from lerobot_a0.sim.config import A0TabletopEnvConfig
 from lerobot_a0.sim.env import A0TabletopEnv
-from lerobot_a0.sim.robots import get_robot_spec
-from lerobot_a0.sim.robots.kinematics import chain_from_classic_dh, chain_from_modified_dh, matrix_to_quat
-from lerobot_a0.sim.robots.kinova_gen3 import GEN3_BASE, GEN3_DH
-from lerobot_a0.sim.robots.panda import PANDA_DH, PANDA_FLANGE, PANDA_JOINT_LIMITS
 from lerobot_a0.sim.scene import robot_model
 
 ROBOTS = ["panda", "kinova_gen3"]
@@ -47,7 +47,8 @@ def _link_geom(child: np.ndarray, radius: float) -> str:
     end = child[:3, 3]
     if np.linalg.norm(end) < 1e-3:
         return f'<geom type="sphere" size="{radius}" class="visual"/>'
-    return f'<geom type="capsule" fromto="0 0 0 {end[0]:.6g} {end[1]:.6g} {end[2]:.6g}" size="{radius}" class="visual"/>'
+    fromto = f"0 0 0 {end[0]:.6g} {end[1]:.6g} {end[2]:.6g}"
+    return f'<geom type="capsule" fromto="{fromto}" size="{radius}" class="visual"/>'
 
 
 def _chain(names, joints, bodies, children, ranges, inner: str) -> str:
@@ -81,8 +82,8 @@ def fake_panda_xml() -> str:
     kp = [4500, 4500, 3500, 3500, 2000, 2000, 2000]
     small = ' forcerange="-12 12"'
     actuators = "\n".join(
-        f'<general class="panda" name="actuator{i}" joint="joint{i}" gainprm="{kp[i - 1]}" '
-        f'biasprm="0 -{kp[i - 1]} -{kp[i - 1] // 10}" ctrlrange="{lo:.10g} {hi:.10g}"{small if i >= 5 else ""}/>'
+        f'<general class="panda" name="actuator{i}" joint="joint{i}" gainprm="{kp[i - 1]}" biasprm="0 '
+        f'-{kp[i - 1]} -{kp[i - 1] // 10}" ctrlrange="{lo:.10g} {hi:.10g}"{small if i >= 5 else ""}/>'
         for i, (lo, hi) in enumerate(PANDA_JOINT_LIMITS, start=1)
     )
     return f"""<mujoco model="panda">
@@ -106,14 +107,21 @@ def fake_panda_xml() -> str:
 {_chain(names, joints, bodies, children, [tuple(r) for r in PANDA_JOINT_LIMITS], hand)}
 </body>
 </worldbody>
-<tendon><fixed name="split"><joint joint="finger_joint1" coef="0.5"/><joint joint="finger_joint2" coef="0.5"/></fixed></tendon>
-<equality><joint joint1="finger_joint1" joint2="finger_joint2" solimp="0.95 0.99 0.001" solref="0.005 1"/></equality>
+<tendon>
+<fixed name="split"><joint joint="finger_joint1" coef="0.5"/><joint joint="finger_joint2" coef="0.5"/></fixed>
+</tendon>
+<equality>
+<joint joint1="finger_joint1" joint2="finger_joint2" solimp="0.95 0.99 0.001" solref="0.005 1"/>
+</equality>
 <actuator>
 {actuators}
 <general class="panda" name="actuator8" tendon="split" forcerange="-100 100" ctrlrange="0 255"
          gainprm="0.01568627451 0 0" biasprm="0 -100 -10"/>
 </actuator>
-<keyframe><key name="home" qpos="0 0 0 -1.57079 0 1.57079 -0.7853 0.04 0.04" ctrl="0 0 0 -1.57079 0 1.57079 -0.7853 255"/></keyframe>
+<keyframe>
+<key name="home" qpos="0 0 0 -1.57079 0 1.57079 -0.7853 0.04 0.04"
+     ctrl="0 0 0 -1.57079 0 1.57079 -0.7853 255"/>
+</keyframe>
 </mujoco>
 """
 
@@ -121,10 +129,25 @@ def fake_panda_xml() -> str:
 def fake_gen3_xml() -> str:
     bodies, flange = chain_from_classic_dh(GEN3_BASE, GEN3_DH)
     children = [*bodies[1:], flange]
-    names = ["shoulder_link", "half_arm_1_link", "half_arm_2_link", "forearm_link", "spherical_wrist_1_link",
-             "spherical_wrist_2_link", "bracelet_link"]
+    names = [
+        "shoulder_link",
+        "half_arm_1_link",
+        "half_arm_2_link",
+        "forearm_link",
+        "spherical_wrist_1_link",
+        "spherical_wrist_2_link",
+        "bracelet_link",
+    ]
     joints = [f"joint_{i}" for i in range(1, 8)]
-    ranges = [None, (-2.24, 2.24), None, (-2.57, 2.57), None, (-2.09, 2.09), None]  # menagerie's; 1, 3, 5, 7 continuous
+    ranges = [
+        None,
+        (-2.24, 2.24),
+        None,
+        (-2.57, 2.57),
+        None,
+        (-2.09, 2.09),
+        None,
+    ]  # menagerie's; 1, 3, 5, 7 continuous
     actuators = "\n".join(
         f'<position class="{"large" if i <= 4 else "small"}_actuator" name="joint_{i}" joint="joint_{i}"/>'
         for i in range(1, 8)
@@ -208,23 +231,32 @@ def test_explicit_menagerie_without_the_file_is_a_clear_error(tmp_path, monkeypa
     empty = tmp_path / "not_a_checkout"
     empty.mkdir()
     monkeypatch.setenv("MENAGERIE_ROOT", str(empty))
-    with pytest.raises(FileNotFoundError, match=r"MENAGERIE_ROOT=.*not_a_checkout.* has no franka_emika_panda/panda\.xml "
-                                                r"\(looked for .*\); point MENAGERIE_ROOT at a mujoco_menagerie checkout, "
-                                                r"or unset it"):
+    with pytest.raises(
+        FileNotFoundError,
+        match=r"MENAGERIE_ROOT=.*not_a_checkout.* has no franka_emika_panda/panda\.xml "
+        r"\(looked for .*\); point MENAGERIE_ROOT at a mujoco_menagerie checkout, "
+        r"or unset it",
+    ):
         get_robot_spec("panda", "menagerie")
     with pytest.raises(FileNotFoundError, match="kinova_gen3/gen3.xml"):
         A0TabletopEnv(robot="kinova_gen3", robot_source="menagerie")
     # "auto" keeps the built-in model for a robot the checkout lacks, and says so.
-    with pytest.warns(UserWarning, match="has no franka_emika_panda/panda.xml; using the built-in panda model"):
+    with pytest.warns(
+        UserWarning, match="has no franka_emika_panda/panda.xml; using the built-in panda model"
+    ):
         assert get_robot_spec("panda", "auto").source == "builtin"
     # A root that does not exist at all is a typo: an error even in "auto".
     monkeypatch.setenv("MENAGERIE_ROOT", str(tmp_path / "missing"))
     with pytest.raises(FileNotFoundError, match="unset it to use the built-in models"):
         get_robot_spec("panda")
     monkeypatch.delenv("MENAGERIE_ROOT")
-    with pytest.raises(ValueError, match="robot_source='menagerie' needs MENAGERIE_ROOT pointing at a mujoco_menagerie"):
+    with pytest.raises(
+        ValueError, match="robot_source='menagerie' needs MENAGERIE_ROOT pointing at a mujoco_menagerie"
+    ):
         get_robot_spec("panda", "menagerie")
-    with pytest.raises(ValueError, match=r"Unknown robot_source 'mujoco'; choose one of \['auto', 'builtin', 'menagerie'\]"):
+    with pytest.raises(
+        ValueError, match=r"Unknown robot_source 'mujoco'; choose one of \['auto', 'builtin', 'menagerie'\]"
+    ):
         get_robot_spec("panda", "mujoco")
 
 
@@ -233,10 +265,14 @@ def test_unparseable_or_renamed_file_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("MENAGERIE_ROOT", str(root))
     path = root / "franka_emika_panda" / "panda.xml"
     path.write_text("<mujoco><worldbody><body name='link0'>")
-    with pytest.raises(ValueError, match=r"(?s)Cannot load the mujoco_menagerie model .*panda\.xml.*unset MENAGERIE_ROOT"):
+    with pytest.raises(
+        ValueError, match=r"(?s)Cannot load the mujoco_menagerie model .*panda\.xml.*unset MENAGERIE_ROOT"
+    ):
         get_robot_spec("panda")
     path.write_text(fake_panda_xml().replace('"actuator8"', '"gripper"'))
-    with pytest.raises(ValueError, match=r"does not name \['actuator8'\] as mujoco_menagerie's franka_emika_panda/panda\.xml"):
+    with pytest.raises(
+        ValueError, match=r"does not name \['actuator8'\] as mujoco_menagerie's franka_emika_panda/panda\.xml"
+    ):
         get_robot_spec("panda")
 
 
@@ -279,7 +315,10 @@ def test_menagerie_names_and_gripper_ranges(menagerie):
     panda = get_robot_spec("panda")
     assert panda.arm_joints == tuple(f"panda_joint{i}" for i in range(1, 8))
     assert panda.arm_actuators == tuple(f"panda_actuator{i}" for i in range(1, 8))
-    assert panda.gripper_actuator == "panda_actuator8" and (panda.gripper_open, panda.gripper_closed) == (255.0, 0.0)
+    assert panda.gripper_actuator == "panda_actuator8" and (panda.gripper_open, panda.gripper_closed) == (
+        255.0,
+        0.0,
+    )
     assert panda.gripper_joints == ("panda_finger_joint1", "panda_finger_joint2")
     assert panda.gripper_opening(np.array([0.04, 0.04])) == pytest.approx(0.08)
     assert panda.gripper_opening(np.array([0.0, 0.0])) == 0.0
@@ -288,7 +327,9 @@ def test_menagerie_names_and_gripper_ranges(menagerie):
     assert gen3.arm_joints == tuple(f"kinova_gen3_joint_{i}" for i in range(1, 8))
     assert gen3.arm_actuators == gen3.arm_joints  # menagerie names the actuators after the joints
     assert gen3.gripper_actuator == "kinova_gen3_gripper" and gen3.base_body == "kinova_gen3_base_link"
-    np.testing.assert_allclose(gen3.joint_limits[::2], [[-2 * np.pi, 2 * np.pi]] * 4)  # continuous joints, bounded
+    np.testing.assert_allclose(
+        gen3.joint_limits[::2], [[-2 * np.pi, 2 * np.pi]] * 4
+    )  # continuous joints, bounded
     np.testing.assert_allclose(gen3.joint_limits[1::2, 1], [2.24, 2.57, 2.09])
     with pytest.raises(ValueError, match=r"mjcf\(\) exists for the built-in panda model only.*use model\(\)"):
         panda.mjcf()
@@ -337,7 +378,10 @@ def test_oracle_episode_on_the_stand_in(menagerie, name):
 def _real_file(name: str) -> Path | None:
     if not REAL_ROOT:
         return None
-    path = Path(REAL_ROOT).expanduser() / {"panda": "franka_emika_panda/panda.xml", "kinova_gen3": "kinova_gen3/gen3.xml"}[name]
+    path = (
+        Path(REAL_ROOT).expanduser()
+        / {"panda": "franka_emika_panda/panda.xml", "kinova_gen3": "kinova_gen3/gen3.xml"}[name]
+    )
     return path if path.is_file() else None
 
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from robot_checks import worst_tcp_drift
 
-from lerobot_a0.sim.robots import available_robots, get_robot_spec
-from lerobot_a0.sim.robots.kinematics import forward_kinematics
-from lerobot_a0.sim.robots.kinova_gen3 import kinova_gen3_description
-from lerobot_a0.sim.robots.panda import panda_description
+from lerobot_a0.robots import available_robots, get_robot_spec
+from lerobot_a0.robots.kinematics import forward_kinematics
+from lerobot_a0.robots.kinova_gen3 import kinova_gen3_description
+from lerobot_a0.robots.panda import panda_description
 from lerobot_a0.sim.scene import robot_model
 
 ROBOTS = ["panda", "kinova_gen3"]
@@ -73,7 +73,9 @@ def test_spec_names_resolve_and_limits_are_the_models(name):
     for joint, actuator, limits in zip(spec.arm_joints, spec.arm_actuators, spec.joint_limits, strict=True):
         np.testing.assert_allclose(model.joint(joint).range, limits)
         np.testing.assert_allclose(model.actuator(actuator).ctrlrange, limits)
-    np.testing.assert_allclose(model.actuator(spec.gripper_actuator).ctrlrange, [spec.gripper_open, spec.gripper_closed])
+    np.testing.assert_allclose(
+        model.actuator(spec.gripper_actuator).ctrlrange, [spec.gripper_open, spec.gripper_closed]
+    )
     assert model.site(spec.tcp_site).group[0] >= 3
     assert np.all((spec.home >= spec.joint_limits[:, 0]) & (spec.home <= spec.joint_limits[:, 1]))
     assert model.body(spec.base_body).pos.tolist() == [0.0, 0.0, 0.0]

@@ -30,10 +30,13 @@ class TopDownController:
 
     def _solve(self, position, rotation):
         self.configuration.update(np.append(self.q, np.zeros(self.model.nq - 7)))
-        self.frame.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), position))
+        self.frame.set_target(
+            mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), position)
+        )
         for _ in range(60):
-            velocity = mink.solve_ik(self.configuration, [self.frame, self.posture], 0.05, "daqp",
-                                     limits=self.limits, damping=1e-6)
+            velocity = mink.solve_ik(
+                self.configuration, [self.frame, self.posture], 0.05, "daqp", limits=self.limits, damping=1e-6
+            )
             self.configuration.integrate_inplace(velocity, 0.05)
             error = self.frame.compute_error(self.configuration)
             if np.linalg.norm(error[:3]) < 5e-4 and np.linalg.norm(error[3:]) < 5e-3:

@@ -9,7 +9,7 @@ from lerobot_a0.sim.env import A0TabletopEnv
 from lerobot_a0.sim.tasks import available_tasks
 from lerobot_a0.sim.tasks.open_drawer import DRAWER_TRAVEL
 from lerobot_a0.sim.tasks.press_button import TRAVEL
-from lerobot_a0.sim.tasks.wipe_board import ERASER_HALF
+from lerobot_a0.sim.tasks.wipe_board import ERASER_HALF, MARK_RADIUS
 
 TASKS = ["place_object", "open_drawer", "press_button", "wipe_board"]
 
@@ -44,8 +44,10 @@ def test_same_seed_same_scene_and_different_seeds_differ(task):
     np.testing.assert_array_equal(a.model.body_pos, b.model.body_pos)
     np.testing.assert_array_equal(a.model.geom_rgba, b.model.geom_rgba)
     np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
-    assert a.model.nbody != c.model.nbody or not np.array_equal(a.data.qpos, c.data.qpos) or not np.array_equal(
-        a.model.body_pos, c.model.body_pos
+    assert (
+        a.model.nbody != c.model.nbody
+        or not np.array_equal(a.data.qpos, c.data.qpos)
+        or not np.array_equal(a.model.body_pos, c.model.body_pos)
     )
     # Ten seeds give more than one instruction and more than one layout.
     envs = [make(task, s) for s in range(10)]
@@ -57,8 +59,8 @@ def test_same_seed_same_scene_and_different_seeds_differ(task):
 def test_instruction_names_the_target(task):
     for seed in range(5):
         env = make(task, seed)
-        colour = env.task_oracle().target_name.split()[0]
-        assert colour in env.task_description, (env.task_description, env.task_oracle().target_name)
+        color = env.task_oracle().target_name.split()[0]
+        assert color in env.task_description, (env.task_description, env.task_oracle().target_name)
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -85,8 +87,16 @@ def _tcp_to(env, position, yaw):
     task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), position))
     arm = [env.model.joint(j).id for j in spec.arm_joints]
     others = [j for j in range(env.model.njnt) if j not in arm]
-    constraints = [mink.DofFreezingTask(env.model, dof_indices=[env.model.jnt_dofadr[j] + k for j in others
-                                                                  for k in range(6 if env.model.jnt_type[j] == 0 else 1)])]
+    constraints = [
+        mink.DofFreezingTask(
+            env.model,
+            dof_indices=[
+                env.model.jnt_dofadr[j] + k
+                for j in others
+                for k in range(6 if env.model.jnt_type[j] == 0 else 1)
+            ],
+        )
+    ]
     for _ in range(200):
         velocity = mink.solve_ik(configuration, [task], 0.05, "daqp", damping=1e-6, constraints=constraints)
         configuration.integrate_inplace(velocity, 0.05)
@@ -149,7 +159,7 @@ def test_drawer_slides_towards_its_pull_direction():
 # ---------------------------------------------------------------------------------- press_button
 def test_press_button_target_only():
     env = make("press_button", seed=0)
-    assert len(env.episode.colours) >= 2
+    assert len(env.episode.colors) >= 2
     set_joint(env, "button0_slide", -0.3 * TRAVEL)
     assert env.evaluate()["is_success"] is False  # not far enough
     set_joint(env, "button0_slide", -0.8 * TRAVEL)
@@ -211,13 +221,12 @@ def test_wipe_board_failures():
 
     # One pass at the edge of the cluster wipes exactly the marks under the felt (axis-aligned
     # eraser: half extents plus half a mark radius), not enough for success.
-    from lerobot_a0.sim.tasks.wipe_board import MARK_RADIUS
 
     edge = marks[np.argmin(marks[:, 0])]
-    centre = edge - np.array([ERASER_HALF[0] - 0.005, 0.0])
-    set_free_body(env, "eraser", [*centre, env.episode.board_top + ERASER_HALF[2]])
+    center = edge - np.array([ERASER_HALF[0] - 0.005, 0.0])
+    set_free_body(env, "eraser", [*center, env.episode.board_top + ERASER_HALF[2]])
     info = env.evaluate()
-    under = np.all(np.abs(marks - centre) <= np.array(ERASER_HALF[:2]) + MARK_RADIUS / 2, axis=1)
+    under = np.all(np.abs(marks - center) <= np.array(ERASER_HALF[:2]) + MARK_RADIUS / 2, axis=1)
     assert under.any()
     assert info["wiped_share"] == pytest.approx(under.mean())
     np.testing.assert_array_equal(env.episode.wiped, under)

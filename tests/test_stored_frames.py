@@ -1,6 +1,8 @@
 """Frames stored at the model's input size and previous frames stored beside each frame: the model
 sees the same input as on the env's full-size frames, and training reads one row per sample."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 import torch
@@ -13,9 +15,9 @@ from lerobot_a0.data.contract import (
     waypoint_features,
 )
 from lerobot_a0.data.frames import shrink_frame, stored_frame_size
+from lerobot_a0.fixtures.policies import random_batch, tiny_config
 from lerobot_a0.model.geometry import Letterbox
-from lerobot_a0.model.testing import random_batch, tiny_config
-from lerobot_a0.modeling_a0 import A0Policy
+from lerobot_a0.modeling_a0 import A0Policy, _check_stored_history
 
 
 def test_a_stored_small_frame_is_what_the_letterbox_makes_of_the_full_frame():
@@ -85,10 +87,6 @@ def test_stored_source_without_the_stored_frame_is_a_clear_error():
 
 
 def test_stride_of_the_dataset_must_match_the_policy():
-    from types import SimpleNamespace
-
-    from lerobot_a0.modeling_a0 import _check_stored_history
-
     config = _stored_policy().config
     meta = SimpleNamespace(features=waypoint_features({"front": (64, 64)}, history_stride=4))
     with pytest.raises(ValueError, match="stores previous frames 4 steps back but history_stride=2"):

@@ -8,8 +8,8 @@ from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.policies.factory import make_policy, make_pre_post_processors
 
 from lerobot_a0.configuration_a0 import A0Config
-from lerobot_a0.data.fixtures import make_synthetic_dataset
-from lerobot_a0.model.testing import TINY_NETWORK
+from lerobot_a0.fixtures.policies import TINY_NETWORK
+from lerobot_a0.fixtures.synthetic_dataset import make_synthetic_dataset
 
 REPO_ID = "lerobot_a0/synthetic"
 
@@ -60,8 +60,11 @@ def test_robot_dataset_with_actions(dataset_with_actions):
     loss, _ = policy.forward(batch)
     loss.backward()
     policy.eval()
-    single = {"observation.images.front": batch["observation.images.front"][:, -1],
-              "observation.state": batch["observation.state"][:, -1], "task": batch["task"]}
+    single = {
+        "observation.images.front": batch["observation.images.front"][:, -1],
+        "observation.state": batch["observation.state"][:, -1],
+        "task": batch["task"],
+    }
     action = postprocessor(policy.select_action(single))
     assert action.shape == (8, 10)  # the default planner: flattened waypoints
 

@@ -24,9 +24,9 @@ import torch
 
 from lerobot_a0.configuration_a0 import A0Config, preset_training
 from lerobot_a0.data.contract import WAYPOINTS, WAYPOINTS_MASK, image_key
-from lerobot_a0.data.fixtures import CAMERA, LEARNABLE_EPISODES, synthetic_episodes
+from lerobot_a0.fixtures.policies import tiny_config
+from lerobot_a0.fixtures.synthetic_dataset import CAMERA, LEARNABLE_EPISODES, synthetic_episodes
 from lerobot_a0.model.metrics import waypoint_mae_px
-from lerobot_a0.model.testing import tiny_config
 from lerobot_a0.modeling_a0 import A0Policy
 
 KEY = image_key(CAMERA)
@@ -76,8 +76,19 @@ def held_out_mae(policy: A0Policy, frames: FixtureFrames) -> float:
 
 def tiny_preset_config() -> A0Config:
     preset = A0Config.from_preset("a0_tiny")
-    keys = ("hidden_size", "depth", "num_heads", "conv_channels", "history_stride", "image_size", "text_max_length",
-            "optimizer_lr", "optimizer_weight_decay", "scheduler_name", "scheduler_warmup_steps")
+    keys = (
+        "hidden_size",
+        "depth",
+        "num_heads",
+        "conv_channels",
+        "history_stride",
+        "image_size",
+        "text_max_length",
+        "optimizer_lr",
+        "optimizer_weight_decay",
+        "scheduler_name",
+        "scheduler_warmup_steps",
+    )
     return tiny_config(**{key: getattr(preset, key) for key in keys})
 
 
@@ -95,7 +106,9 @@ def test_a0_tiny_learns_the_fixture():
     batch_size = preset_training("a0_tiny")["batch_size"]
     generator = torch.Generator().manual_seed(0)
     for _ in range(STEPS):
-        loss, _ = policy.forward(train.batch(torch.randint(0, len(train), (batch_size,), generator=generator)))
+        loss, _ = policy.forward(
+            train.batch(torch.randint(0, len(train), (batch_size,), generator=generator))
+        )
         optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(policy.parameters(), config.optimizer_grad_clip_norm)

@@ -12,9 +12,20 @@ from PIL import Image
 @pytest.mark.slow
 def test_quickstart_writes_dataset_checkpoint_and_picture(tmp_path):
     output = tmp_path / "qs"
-    command = [str(Path(sys.executable).parent / "lerobot-a0-quickstart"), "--output", str(output),
-               "--episodes", "10", "--steps", "20", "--num-images", "4"]
-    result = subprocess.run(command, capture_output=True, text=True, timeout=600, env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    command = [
+        str(Path(sys.executable).parent / "lerobot-a0-quickstart"),
+        "--output",
+        str(output),
+        "--episodes",
+        "10",
+        "--steps",
+        "20",
+        "--num-images",
+        "4",
+    ]
+    result = subprocess.run(
+        command, capture_output=True, text=True, timeout=600, env={**os.environ, "HF_HUB_OFFLINE": "1"}
+    )
     assert result.returncode == 0, result.stderr[-4000:]
     assert "[4/4] predicted (red) and true (green) waypoints drawn in" in result.stdout
     assert "held-out waypoint MAE" in result.stdout

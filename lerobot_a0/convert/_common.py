@@ -1,5 +1,5 @@
-"""What the A0-Dataset, PixMo and ManiSkill converters share: lazy failures, skip counts, waypoint
-sampling along 2-D tracks and the frame options."""
+"""What the converters share: lazy failures, skip counts, waypoint sampling along 2-D tracks, the
+frame options and HOI4D's non-manipulation events."""
 
 from __future__ import annotations
 
@@ -16,6 +16,9 @@ DEFAULT_CAMERA = "front"
 # The authors sample k in {5, 4} per training sample (`sample_rate=5`); a dataset stores one label per frame.
 DEFAULT_STRIDE = 5
 SAMPLINGS = ("stride", "segment-end")
+# HOI4D segments without object motion, as HOI4D spells them: the authors' loader (and the a0-dataset
+# converter) drops exactly these names, the raw HOI4D converter drops them case-insensitively.
+NON_MANIPULATION_EVENTS = ("rest", "Reachout", "Stop")
 
 
 def failed_episode(source_id: str, error: Exception) -> Episode:
@@ -74,7 +77,9 @@ def waypoint_indices(
     starts = np.asarray(starts, dtype=np.int64)
     last = track_length - 1
     if (starts < 0).any() or (starts > last).any():
-        raise ValueError(f"start frames must lie in the track of {track_length} points, got {starts.tolist()}.")
+        raise ValueError(
+            f"start frames must lie in the track of {track_length} points, got {starts.tolist()}."
+        )
     if sampling == "stride":
         indices = np.minimum(starts[:, None] + stride * np.arange(num_waypoints)[None], last)
     else:
@@ -90,24 +95,60 @@ def outside_unit_square(waypoints: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------- options
-def add_frame_arguments(parser: argparse.ArgumentParser, *, default_fps: int | None, resize: bool = True) -> None:
+def add_frame_arguments(
+    parser: argparse.ArgumentParser, *, default_fps: int | None, resize: bool = True
+) -> None:
     group = parser.add_argument_group("frames")
-    group.add_argument("--camera", default=DEFAULT_CAMERA,
-                       help=f"camera name of the frames: key observation.images.<camera> (default: {DEFAULT_CAMERA})")
-    group.add_argument("--video", action="store_true", help="store frames as video (much smaller) instead of PNG images")
+    group.add_argument(
+        "--camera",
+        default=DEFAULT_CAMERA,
+        help=f"camera name of the frames: key observation.images.<camera> (default: {DEFAULT_CAMERA})",
+    )
+    group.add_argument(
+        "--video", action="store_true", help="store frames as video (much smaller) instead of PNG images"
+    )
     if default_fps is not None:
-        group.add_argument("--fps", type=int, default=default_fps, help=f"frame rate recorded in the dataset (default: {default_fps})")
+        group.add_argument(
+            "--fps",
+            type=int,
+            default=default_fps,
+            help=f"frame rate recorded in the dataset (default: {default_fps})",
+        )
     if resize:
-        group.add_argument("--resize", type=int, nargs=2, metavar=("HEIGHT", "WIDTH"), default=None,
-                           help="stretch every frame to HEIGHT x WIDTH; normalised waypoints stay exact (default: original size)")
+        group.add_argument(
+            "--resize",
+            type=int,
+            nargs=2,
+            metavar=("HEIGHT", "WIDTH"),
+            default=None,
+            help=(
+                "stretch every frame to HEIGHT x WIDTH; normalised waypoints stay exact "
+                "(default: original size)"
+            ),
+        )
 
 
 def add_track_arguments(parser: argparse.ArgumentParser, *, default_sampling: str = "stride") -> None:
     group = parser.add_argument_group("waypoints")
-    group.add_argument("--stride", type=int, default=DEFAULT_STRIDE,
-                       help=f"frames between consecutive waypoints along the track (default: {DEFAULT_STRIDE}; the authors use 4 or 5)")
-    group.add_argument("--sampling", choices=SAMPLINGS, default=default_sampling,
-                       help="'stride': the paper's k-frame stride, padded with the last point; 'segment-end': 5 points "
-                            f"evenly spaced to the end of the episode (the authors' HOI4D loader) (default: {default_sampling})")
-    group.add_argument("--last-at-track-end", action="store_true",
-                       help="make the last waypoint the track's final point (the authors' ManiSkill loader)")
+    group.add_argument(
+        "--stride",
+        type=int,
+        default=DEFAULT_STRIDE,
+        help=(
+            f"frames between consecutive waypoints along the track (default: {DEFAULT_STRIDE}; "
+            "the authors use 4 or 5)"
+        ),
+    )
+    group.add_argument(
+        "--sampling",
+        choices=SAMPLINGS,
+        default=default_sampling,
+        help="'stride': the paper's k-frame stride, padded with the last point; "
+        f"'segment-end': {DEFAULT_NUM_WAYPOINTS} points evenly spaced to the end of the episode (the "
+        f"authors' HOI4D loader) (default: {default_sampling})",
+    )
+    group.add_argument(
+        "--last-at-track-end",
+        action="store_true",
+        help="make the last waypoint the track's final point (the authors' ManiSkill loader)",
+    )

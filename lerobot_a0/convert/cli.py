@@ -1,79 +1,58 @@
 """`lerobot-a0-convert <source> ...`: build A0 training sets as LeRobot datasets.
 
-Each source lives in its own module of this package and registers itself with `register_source`:
-it adds its own arguments and yields `Episode`s lazily; this module owns what every converter
-shares (output folder, resume, strict, split, progress bar and the closing summary).
+Each source lives in its own module of this package and registers itself with
+`lerobot_a0.convert.registry.register_source`: it adds its own arguments and yields `Episode`s
+lazily; this module owns what every converter shares (output folder, resume, strict, split,
+progress bar and the closing summary).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable
 from pathlib import Path
 
 from ..data.writer import DEFAULT_TEST_FRACTION, Episode, WriteSummary, write_waypoint_dataset
+from .registry import available_sources, get_source
 
-
-@dataclass
-class ConversionPlan:
-    """What a source hands the shared driver: the features, the lazy episodes and the frame rate."""
-
-    features: dict[str, dict]
-    episodes: Iterable[Episode]
-    fps: int
-    total: int | None = None
-    robot_type: str | None = None
-    notes: list[str] | None = None  # extra summary lines (e.g. "skipped 12 frames: point behind camera")
-
-
-@dataclass
-class Source:
-    name: str
-    help: str
-    add_arguments: Callable[[argparse.ArgumentParser], None]
-    plan: Callable[[argparse.Namespace], ConversionPlan]
-
-
-_SOURCES: dict[str, Source] = {}
-# Modules that define sources; imported lazily so one missing optional dependency breaks only its own.
-SOURCE_MODULES = ("a0_dataset", "hoi4d", "droid", "pixmo", "maniskill")
-
-
-def register_source(
-    name: str,
-    help: str,
-    add_arguments: Callable[[argparse.ArgumentParser], None],
-    plan: Callable[[argparse.Namespace], ConversionPlan],
-) -> None:
-    """Make ``lerobot-a0-convert <name>`` available; call once at the bottom of a source module."""
-    _SOURCES[name] = Source(name, help, add_arguments, plan)
-
-
-def _load_sources() -> dict[str, Source]:
-    for module in SOURCE_MODULES:
-        try:
-            importlib.import_module(f"{__package__}.{module}")
-        except ModuleNotFoundError as err:
-            if err.name != f"{__package__}.{module}":
-                raise
-    return _SOURCES
+# Importing a source module registers its source; ``--help`` lists them in this order.
+from . import a0_dataset, hoi4d, droid, pixmo, maniskill  # noqa: E402, F401  # isort: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lerobot-a0-convert", description=__doc__.splitlines()[0])
     subparsers = parser.add_subparsers(dest="source", required=True, metavar="SOURCE")
-    for source in _load_sources().values():
+    for source in available_sources():
         sub = subparsers.add_parser(source.name, help=source.help, description=source.help)
-        sub.add_argument("--output", type=Path, required=True, help="dataset folder to write (must not exist unless --resume)")
-        sub.add_argument("--repo-id", default=None, help="dataset id recorded in its metadata (default: lerobot_a0/<source>)")
-        sub.add_argument("--resume", action="store_true", help="continue an interrupted conversion, skipping finished episodes")
-        sub.add_argument("--strict", action="store_true", help="stop at the first bad episode instead of skipping it")
-        sub.add_argument("--test-fraction", type=float, default=DEFAULT_TEST_FRACTION,
-                         help="share of episodes in the test split (deterministic by episode id; default 0.2 = 8:2)")
-        sub.add_argument("--max-episodes", type=int, default=None, help="convert at most this many source episodes")
+        sub.add_argument(
+            "--output",
+            type=Path,
+            required=True,
+            help="dataset folder to write (must not exist unless --resume)",
+        )
+        sub.add_argument(
+            "--repo-id",
+            default=None,
+            help="dataset id recorded in its metadata (default: lerobot_a0/<source>)",
+        )
+        sub.add_argument(
+            "--resume",
+            action="store_true",
+            help="continue an interrupted conversion, skipping finished episodes",
+        )
+        sub.add_argument(
+            "--strict", action="store_true", help="stop at the first bad episode instead of skipping it"
+        )
+        sub.add_argument(
+            "--test-fraction",
+            type=float,
+            default=DEFAULT_TEST_FRACTION,
+            help="share of episodes in the test split (deterministic by episode id; default 0.2 = 8:2)",
+        )
+        sub.add_argument(
+            "--max-episodes", type=int, default=None, help="convert at most this many source episodes"
+        )
         sub.add_argument("--no-progress", action="store_true", help="hide the progress bar")
         source.add_arguments(sub)
     return parser
@@ -87,9 +66,11 @@ def _limited(episodes: Iterable[Episode], limit: int | None) -> Iterable[Episode
 
 
 def convert(args: argparse.Namespace) -> WriteSummary:
-    source = _load_sources()[args.source]
+    source = get_source(args.source)
     plan = source.plan(args)
-    total = plan.total if args.max_episodes is None else min(plan.total or args.max_episodes, args.max_episodes)
+    total = (
+        plan.total if args.max_episodes is None else min(plan.total or args.max_episodes, args.max_episodes)
+    )
     summary = write_waypoint_dataset(
         args.output,
         args.repo_id or f"lerobot_a0/{args.source}",

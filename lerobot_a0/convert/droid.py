@@ -26,52 +26,49 @@ Geometry (the conventions of DROID's calibration files, as used in its calibrati
 from __future__ import annotations
 
 import argparse
+import io
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
+from ..camera import pinhole_intrinsics, project, scale_intrinsics
 from ..data.contract import (
     ACTION,
     CAMERA_EXTRINSICS,
     CAMERA_INTRINSICS,
+    DEFAULT_NUM_WAYPOINTS,
     STATE,
     WAYPOINTS,
     WAYPOINTS_MASK,
     image_key,
+    record_original_image_size,
     waypoint_features,
 )
 from ..data.waypoints import normalize_points
 from ..data.writer import Episode, EpisodeError
-from ._common import DEFAULT_CAMERA, SkipTally, failed_episode
-from .cli import ConversionPlan, register_source
+from ._common import DEFAULT_CAMERA, DEFAULT_STRIDE, SkipTally, failed_episode
+from .registry import ConversionPlan, register_source
 
 DROID_FPS = 15
 DROID_CAMERAS = ("exterior_1_left", "exterior_2_left")
-GRIPPER = "observation.state.gripper_position"
-CARTESIAN = "observation.state.cartesian_position"
+# The LeRobot port of DROID splits its state into named fields under observation.state.
+GRIPPER = f"{STATE}.gripper_position"
+CARTESIAN = f"{STATE}.cartesian_position"
 SUCCESS = "is_episode_successful"
 INSTRUCTIONS = ("language_instruction", "language_instruction_2", "language_instruction_3")
 DEFAULT_INTRINSICS = (130.0, 130.0, 159.5, 89.5)  # fx, fy, cx, cy for 320x180 frames (see the module doc)
 DEFAULT_INTRINSICS_SIZE = (180, 320)  # (height, width)
-DEFAULT_STRIDE = 5  # the authors sample k in {4, 5} on DROID
 MIN_DEPTH_M = 0.01  # points closer than 1 cm to the camera plane count as behind it
 
 
 # --------------------------------------------------------------------------- geometry
 def euler_xyz_to_matrix(rpy: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of extrinsic x-y-z Euler angles (..., 3): Rz(yaw) Ry(pitch) Rx(roll)."""
-    rpy = np.asarray(rpy, dtype=np.float64)
-    cr, sr = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
-    cp, sp = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
-    cy, sy = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
-    return np.stack([
-        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], axis=-1),
-        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], axis=-1),
-        np.stack([-sp, cp * sr, cp * cr], axis=-1),
-    ], axis=-2)
+    return Rotation.from_euler("xyz", np.asarray(rpy, dtype=np.float64)).as_matrix()
 
 
 def pose_to_matrix(xyz_rpy: np.ndarray) -> np.ndarray:
@@ -82,30 +79,6 @@ def pose_to_matrix(xyz_rpy: np.ndarray) -> np.ndarray:
     matrix[..., :3, 3] = xyz_rpy[..., :3]
     matrix[..., 3, 3] = 1.0
     return matrix
-
-
-def intrinsics_matrix(fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
-    return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
-
-
-def scale_intrinsics(intrinsics: np.ndarray, from_hw: tuple[int, int], to_hw: tuple[int, int]) -> np.ndarray:
-    """Intrinsics of the same camera at another resolution (OpenCV pixel centres: x_new + 0.5 = s (x + 0.5))."""
-    sx, sy = to_hw[1] / from_hw[1], to_hw[0] / from_hw[0]
-    scaled = intrinsics.astype(np.float64).copy()
-    scaled[0, 0], scaled[1, 1] = intrinsics[0, 0] * sx, intrinsics[1, 1] * sy
-    scaled[0, 2], scaled[1, 2] = (intrinsics[0, 2] + 0.5) * sx - 0.5, (intrinsics[1, 2] + 0.5) * sy - 0.5
-    return scaled
-
-
-def project_points(points_base: np.ndarray, camera_to_base: np.ndarray, intrinsics: np.ndarray):
-    """Pixels (N, 2) and depths (N,) of base-frame points (N, 3) seen by per-frame cameras (N, 4, 4)."""
-    base_to_camera = np.linalg.inv(camera_to_base)
-    homogeneous = np.concatenate([points_base, np.ones((len(points_base), 1))], axis=1)
-    in_camera = np.einsum("nij,nj->ni", base_to_camera, homogeneous)[:, :3]
-    depth = in_camera[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pixels = (in_camera @ intrinsics.T)[:, :2] / depth[:, None]
-    return pixels, depth
 
 
 def gripper_track(cartesian: np.ndarray, tcp_offset: float) -> np.ndarray:
@@ -141,8 +114,17 @@ class GripperLabels:
     release: int
 
 
-def gripper_labels(pixels: np.ndarray, depth: np.ndarray, contact: int, release: int, width: int, height: int,
-                   *, num_waypoints: int, stride: int) -> GripperLabels:
+def gripper_labels(
+    pixels: np.ndarray,
+    depth: np.ndarray,
+    contact: int,
+    release: int,
+    width: int,
+    height: int,
+    *,
+    num_waypoints: int,
+    stride: int,
+) -> GripperLabels:
     """The paper's waypoints along the projected gripper track, for every frame before the release.
 
     Frame t's waypoints are the track's points max(t, contact) + k * stride, clipped to the last
@@ -151,7 +133,9 @@ def gripper_labels(pixels: np.ndarray, depth: np.ndarray, contact: int, release:
     starts = np.maximum(frames, contact)
     indices = np.minimum(starts[:, None] + stride * np.arange(num_waypoints)[None], release - 1)
     behind_point = ~(depth > MIN_DEPTH_M)  # NaN depth counts as behind
-    inside_point = (pixels[:, 0] >= 0) & (pixels[:, 0] < width) & (pixels[:, 1] >= 0) & (pixels[:, 1] < height)
+    inside_point = (
+        (pixels[:, 0] >= 0) & (pixels[:, 0] < width) & (pixels[:, 1] >= 0) & (pixels[:, 1] < height)
+    )
     behind = behind_point[indices].any(axis=1)
     outside = ~behind & ~inside_point[indices].all(axis=1)
     safe = np.where(np.isfinite(pixels), pixels, 0.0)
@@ -196,7 +180,9 @@ class DroidSource:
     def check_camera(self, camera: str) -> None:
         for key in (image_key(camera), f"camera_extrinsics.{camera}"):
             if key not in self.features:
-                raise ValueError(f"{self.root} has no {key!r}; DROID's exterior cameras are {list(DROID_CAMERAS)}.")
+                raise ValueError(
+                    f"{self.root} has no {key!r}; DROID's exterior cameras are {list(DROID_CAMERAS)}."
+                )
 
     def frame_size(self, camera: str) -> tuple[int, int]:
         height, width = self.features[image_key(camera)]["shape"][:2]
@@ -217,8 +203,11 @@ class DroidSource:
         if path != self._table_path:
             if not path.is_file():
                 raise EpisodeError(f"missing data file {path}")
-            wanted = [c for c in dict.fromkeys([*columns, "index", "frame_index"]) if c in self.features or
-                      c in ("index", "frame_index")]
+            wanted = [
+                c
+                for c in dict.fromkeys([*columns, "index", "frame_index"])
+                if c in self.features or c in ("index", "frame_index")
+            ]
             try:
                 self._table = pq.read_table(path, columns=wanted)
             except Exception as err:  # noqa: BLE001 - pyarrow raises several types for a damaged file
@@ -229,11 +218,15 @@ class DroidSource:
         rows = _column(self._table, "index")
         selected = np.flatnonzero((rows >= start) & (rows < stop))
         if len(selected) != stop - start:
-            raise EpisodeError(f"{path} holds {len(selected)} of the episode's {stop - start} frames: truncated")
+            raise EpisodeError(
+                f"{path} holds {len(selected)} of the episode's {stop - start} frames: truncated"
+            )
         part = self._table.take(selected)
         return {c: _column(part, c) for c in part.column_names}
 
-    def frames(self, index: int, camera: str, frame_indices: Sequence[int], chunk: int = 32) -> Iterator[np.ndarray]:
+    def frames(
+        self, index: int, camera: str, frame_indices: Sequence[int], chunk: int = 32
+    ) -> Iterator[np.ndarray]:
         """uint8 (H, W, 3) frames of one camera at the given frame indices of an episode, decoded lazily."""
         key = image_key(camera)
         if self.features[key]["dtype"] != "video":
@@ -250,14 +243,14 @@ class DroidSource:
         for at in range(0, len(frame_indices), chunk):
             timestamps = [offset + i / self.meta.fps for i in frame_indices[at : at + chunk]]
             try:
-                decoded = decode_video_frames(path, timestamps, tolerance_s=1e-4, backend="pyav", return_uint8=True)
+                decoded = decode_video_frames(
+                    path, timestamps, tolerance_s=1e-4, backend="pyav", return_uint8=True
+                )
             except Exception as err:  # noqa: BLE001 - PyAV / LeRobot raise several types for a damaged video
                 raise EpisodeError(f"cannot decode frames of {path} ({type(err).__name__}: {err})") from err
             yield from decoded.permute(0, 2, 3, 1).numpy()
 
     def _image_frames(self, index: int, key: str, frame_indices: Sequence[int]) -> Iterator[np.ndarray]:
-        import io
-
         import pyarrow.parquet as pq
         from PIL import Image
 
@@ -268,7 +261,9 @@ class DroidSource:
         first = np.flatnonzero(rows == int(episode["dataset_from_index"]))[0]
         for i in frame_indices:
             cell = table.column(key)[int(first + i)].as_py()
-            with Image.open(io.BytesIO(cell["bytes"]) if cell.get("bytes") else self.root / cell["path"]) as image:
+            with Image.open(
+                io.BytesIO(cell["bytes"]) if cell.get("bytes") else self.root / cell["path"]
+            ) as image:
                 yield np.asarray(image.convert("RGB"))
 
 
@@ -282,7 +277,7 @@ class DroidOptions:
     intrinsics_size: tuple[int, int] | None = None  # (height, width) the intrinsics refer to; None = frames'
     tcp_offset: float = 0.0
     close_threshold: float = 0.25
-    num_waypoints: int = 5
+    num_waypoints: int = DEFAULT_NUM_WAYPOINTS
     stride: int = DEFAULT_STRIDE
     frame_stride: int = 1
     include_failures: bool = False
@@ -297,10 +292,16 @@ def _instruction(source: DroidSource, index: int, rows: dict[str, np.ndarray]) -
     return ""
 
 
-def _episode_frames(options: DroidOptions, source: DroidSource, index: int, camera: str,
-                    rows: dict[str, np.ndarray], tally: SkipTally) -> Iterator[dict]:
+def _episode_frames(
+    options: DroidOptions,
+    source: DroidSource,
+    index: int,
+    camera: str,
+    rows: dict[str, np.ndarray],
+    tally: SkipTally,
+) -> Iterator[dict]:
     height, width = source.frame_size(camera)
-    intrinsics = intrinsics_matrix(*options.intrinsics)
+    intrinsics = pinhole_intrinsics(*options.intrinsics)
     if options.intrinsics_size is not None:
         intrinsics = scale_intrinsics(intrinsics, options.intrinsics_size, (height, width))
     gripper = rows[GRIPPER].reshape(-1)
@@ -311,21 +312,27 @@ def _episode_frames(options: DroidOptions, source: DroidSource, index: int, came
         raise EpisodeError("the gripper, Cartesian or camera-extrinsics track contains NaN or inf")
     moments = contact_and_release(gripper, options.close_threshold)
     if moments is None:
-        raise EpisodeError(f"the gripper never closes (max {GRIPPER} {gripper.max():.3f} < --close-threshold "
-                           f"{options.close_threshold}): no contact point")
-    camera_to_base = pose_to_matrix(extrinsics)
-    pixels, depth = project_points(gripper_track(cartesian, options.tcp_offset), camera_to_base, intrinsics)
-    labels = gripper_labels(pixels, depth, *moments, width, height, num_waypoints=options.num_waypoints,
-                            stride=options.stride)
+        raise EpisodeError(
+            f"the gripper never closes (max {GRIPPER} {gripper.max():.3f} < --close-threshold "
+            f"{options.close_threshold}): no contact point"
+        )
+    camera_to_base = pose_to_matrix(extrinsics)  # the robot base is the "world" of these cameras
+    pixels, depth = project(gripper_track(cartesian, options.tcp_offset), intrinsics, camera_to_base)
+    labels = gripper_labels(
+        pixels, depth, *moments, width, height, num_waypoints=options.num_waypoints, stride=options.stride
+    )
     considered = np.arange(labels.release) % options.frame_stride == 0
     tally.add("DROID frames", "a waypoint lies behind the camera", int((labels.behind & considered).sum()))
     tally.add("DROID frames", "a waypoint leaves the image", int((labels.outside & considered).sum()))
-    tally.add("DROID frames", "no post-contact label after the gripper reopens", len(gripper) - labels.release)
+    tally.add(
+        "DROID frames", "no post-contact label after the gripper reopens", len(gripper) - labels.release
+    )
     kept = np.flatnonzero(labels.valid & considered)
     if kept.size == 0:
         raise EpisodeError(
             f"no frame has all its waypoints in the image ({int(labels.outside.sum())} leave it, "
-            f"{int(labels.behind.sum())} lie behind the camera); check --intrinsics, --cameras and --tcp-offset"
+            f"{int(labels.behind.sum())} lie behind the camera); check --intrinsics, --cameras and "
+            "--tcp-offset"
         )
     mask = np.ones(options.num_waypoints, dtype=np.float32)
     calibration = {CAMERA_INTRINSICS: intrinsics.astype(np.float32).reshape(9)}
@@ -345,7 +352,13 @@ def _episode_frames(options: DroidOptions, source: DroidSource, index: int, came
 
 def droid_episodes(options: DroidOptions, source: DroidSource, tally: SkipTally) -> Iterator[Episode]:
     """One episode per (source episode, camera), lazily; unsuccessful episodes are left out unless asked."""
-    columns = [GRIPPER, CARTESIAN, SUCCESS, *INSTRUCTIONS, *(f"camera_extrinsics.{c}" for c in options.cameras)]
+    columns = [
+        GRIPPER,
+        CARTESIAN,
+        SUCCESS,
+        *INSTRUCTIONS,
+        *(f"camera_extrinsics.{c}" for c in options.cameras),
+    ]
     if options.with_state:
         columns += [STATE, ACTION]
     for index in range(source.num_episodes):
@@ -355,42 +368,88 @@ def droid_episodes(options: DroidOptions, source: DroidSource, tally: SkipTally)
             for camera in options.cameras:
                 yield failed_episode(f"episode_{index:06d}/{camera}", err)
             continue
-        if not options.include_failures and SUCCESS in rows and not bool(np.asarray(rows[SUCCESS]).reshape(-1)[0]):
+        if (
+            not options.include_failures
+            and SUCCESS in rows
+            and not bool(np.asarray(rows[SUCCESS]).reshape(-1)[0])
+        ):
             tally.add("DROID episodes", "not successful (pass --include-failures to keep them)")
             continue
         task = _instruction(source, index, rows)
         for camera in options.cameras:
-            yield Episode(f"episode_{index:06d}/{camera}", task, _episode_frames(options, source, index, camera,
-                                                                                   rows, tally))
+            yield Episode(
+                f"episode_{index:06d}/{camera}",
+                task,
+                _episode_frames(options, source, index, camera, rows, tally),
+            )
 
 
 # --------------------------------------------------------------------------- CLI
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--root", type=Path, required=True, help="local copy of lerobot/droid_1.0.1 (LeRobot v3)")
+    parser.add_argument(
+        "--root", type=Path, required=True, help="local copy of lerobot/droid_1.0.1 (LeRobot v3)"
+    )
     parser.add_argument("--source-repo-id", default="lerobot/droid_1.0.1", help="the source dataset's id")
-    parser.add_argument("--cameras", nargs="+", default=[DROID_CAMERAS[0]], choices=DROID_CAMERAS,
-                        help="exterior camera(s) to label; each gives its own episodes (default: exterior_1_left)")
-    parser.add_argument("--camera", default=DEFAULT_CAMERA,
-                        help="camera name of the stored frames, observation.images.<camera> "
-                             f"(default: {DEFAULT_CAMERA})")
-    parser.add_argument("--intrinsics", type=float, nargs=4, metavar=("FX", "FY", "CX", "CY"),
-                        default=list(DEFAULT_INTRINSICS),
-                        help="pinhole intrinsics in pixels (default: 130 130 159.5 89.5 for 320x180, an "
-                             "approximate ZED 2; DROID's intrinsics.json cameraMatrix is [fx, cx, fy, cy])")
-    parser.add_argument("--intrinsics-size", type=int, nargs=2, metavar=("HEIGHT", "WIDTH"), default=None,
-                        help="resolution the --intrinsics refer to, e.g. 720 1280; they are scaled to the frames")
-    parser.add_argument("--tcp-offset", type=float, default=0.0,
-                        help="metres along the end-effector z axis from the Cartesian position to the projected point")
-    parser.add_argument("--close-threshold", type=float, default=0.25,
-                        help="gripper_position (0 open, 1 closed) at which the gripper counts as closed: the contact")
-    parser.add_argument("--num-waypoints", type=int, default=5, help="waypoints per frame (T)")
-    parser.add_argument("--stride", type=int, default=DEFAULT_STRIDE,
-                        help=f"frames between waypoints along the gripper track (default {DEFAULT_STRIDE})")
+    parser.add_argument(
+        "--cameras",
+        nargs="+",
+        default=[DROID_CAMERAS[0]],
+        choices=DROID_CAMERAS,
+        help="exterior camera(s) to label; each gives its own episodes (default: exterior_1_left)",
+    )
+    parser.add_argument(
+        "--camera",
+        default=DEFAULT_CAMERA,
+        help=f"camera name of the stored frames, observation.images.<camera> (default: {DEFAULT_CAMERA})",
+    )
+    parser.add_argument(
+        "--intrinsics",
+        type=float,
+        nargs=4,
+        metavar=("FX", "FY", "CX", "CY"),
+        default=list(DEFAULT_INTRINSICS),
+        help="pinhole intrinsics in pixels (default: 130 130 159.5 89.5 for 320x180, an "
+        "approximate ZED 2; DROID's intrinsics.json cameraMatrix is [fx, cx, fy, cy])",
+    )
+    parser.add_argument(
+        "--intrinsics-size",
+        type=int,
+        nargs=2,
+        metavar=("HEIGHT", "WIDTH"),
+        default=None,
+        help="resolution the --intrinsics refer to, e.g. 720 1280; they are scaled to the frames",
+    )
+    parser.add_argument(
+        "--tcp-offset",
+        type=float,
+        default=0.0,
+        help="metres along the end-effector z axis from the Cartesian position to the projected point",
+    )
+    parser.add_argument(
+        "--close-threshold",
+        type=float,
+        default=0.25,
+        help="gripper_position (0 open, 1 closed) at which the gripper counts as closed: the contact",
+    )
+    parser.add_argument(
+        "--num-waypoints", type=int, default=DEFAULT_NUM_WAYPOINTS, help="waypoints per frame (T)"
+    )
+    parser.add_argument(
+        "--stride",
+        type=int,
+        default=DEFAULT_STRIDE,
+        help=f"frames between waypoints along the gripper track (default {DEFAULT_STRIDE})",
+    )
     parser.add_argument("--frame-stride", type=int, default=1, help="store every k-th frame")
     parser.add_argument("--include-failures", action="store_true", help="also convert unsuccessful episodes")
-    parser.add_argument("--with-state", action="store_true",
-                        help="also copy observation.state and action (joint positions + gripper)")
-    parser.add_argument("--video", action="store_true", help="store frames as AV1 video instead of PNG images")
+    parser.add_argument(
+        "--with-state",
+        action="store_true",
+        help="also copy observation.state and action (joint positions + gripper)",
+    )
+    parser.add_argument(
+        "--video", action="store_true", help="store frames as AV1 video instead of PNG images"
+    )
 
 
 def options_from_args(args: argparse.Namespace) -> DroidOptions:
@@ -406,15 +465,22 @@ def options_from_args(args: argparse.Namespace) -> DroidOptions:
     if args.intrinsics_size is not None and min(args.intrinsics_size) < 1:
         raise ValueError(f"--intrinsics-size needs a positive HEIGHT and WIDTH, got {args.intrinsics_size}.")
     return DroidOptions(
-        root=args.root, cameras=cameras, camera_name=args.camera, intrinsics=tuple(args.intrinsics),
-        intrinsics_size=tuple(args.intrinsics_size) if args.intrinsics_size else None, tcp_offset=args.tcp_offset,
-        close_threshold=args.close_threshold, num_waypoints=args.num_waypoints, stride=args.stride,
-        frame_stride=args.frame_stride, include_failures=args.include_failures, with_state=args.with_state,
+        root=args.root,
+        cameras=cameras,
+        camera_name=args.camera,
+        intrinsics=tuple(args.intrinsics),
+        intrinsics_size=tuple(args.intrinsics_size) if args.intrinsics_size else None,
+        tcp_offset=args.tcp_offset,
+        close_threshold=args.close_threshold,
+        num_waypoints=args.num_waypoints,
+        stride=args.stride,
+        frame_stride=args.frame_stride,
+        include_failures=args.include_failures,
+        with_state=args.with_state,
     )
 
 
 def plan(args: argparse.Namespace) -> ConversionPlan:
-    from ..data.contract import record_original_image_size
 
     options = options_from_args(args)
     source = DroidSource(options.root, args.source_repo_id)
@@ -422,21 +488,38 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
         source.check_camera(camera)
     sizes = {camera: source.frame_size(camera) for camera in options.cameras}
     if len(set(sizes.values())) > 1:
-        raise ValueError(f"The chosen cameras store frames of different sizes {sizes}; convert them separately.")
+        raise ValueError(
+            f"The chosen cameras store frames of different sizes {sizes}; convert them separately."
+        )
     height, width = next(iter(sizes.values()))
     state_dim = action_dim = None
     if options.with_state:
         if STATE not in source.features or ACTION not in source.features:
             raise ValueError(f"--with-state needs {STATE} and {ACTION} in {options.root}.")
         state_dim, action_dim = source.features[STATE]["shape"][0], source.features[ACTION]["shape"][0]
-    features = waypoint_features({options.camera_name: (height, width)}, options.num_waypoints,
-                                 use_videos=args.video, state_dim=state_dim, action_dim=action_dim,
-                                 camera_calibration=True)
+    features = waypoint_features(
+        {options.camera_name: (height, width)},
+        options.num_waypoints,
+        use_videos=args.video,
+        state_dim=state_dim,
+        action_dim=action_dim,
+        camera_calibration=True,
+    )
     record_original_image_size(features, width, height)
     tally = SkipTally()
-    return ConversionPlan(features, droid_episodes(options, source, tally), source.meta.fps,
-                          total=source.num_episodes * len(options.cameras), robot_type="franka", notes=tally)
+    return ConversionPlan(
+        features,
+        droid_episodes(options, source, tally),
+        source.meta.fps,
+        total=source.num_episodes * len(options.cameras),
+        robot_type="franka",
+        notes=tally,
+    )
 
 
-register_source("droid", "DROID (lerobot/droid_1.0.1 layout): gripper positions projected into an exterior camera",
-                add_arguments, plan)
+register_source(
+    "droid",
+    "DROID (lerobot/droid_1.0.1 layout): gripper positions projected into an exterior camera",
+    add_arguments,
+    plan,
+)

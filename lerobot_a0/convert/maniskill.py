@@ -22,7 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
+from ..camera import is_pinhole, is_rigid, opengl_to_opencv, pinhole_intrinsics, project
 from ..data.contract import (
     CAMERA_EXTRINSICS,
     CAMERA_INTRINSICS,
@@ -30,11 +32,11 @@ from ..data.contract import (
     WAYPOINTS,
     WAYPOINTS_MASK,
     image_key,
+    record_original_image_size,
     waypoint_features,
 )
 from ..data.waypoints import normalize_points
 from ..data.writer import Episode, EpisodeError
-from ..data.contract import record_original_image_size
 from ._common import (
     SkipTally,
     add_frame_arguments,
@@ -44,7 +46,8 @@ from ._common import (
     waypoint_indices,
 )
 from ._images import resize_image
-from .cli import ConversionPlan, register_source
+from ._video import VideoReader
+from .registry import ConversionPlan, register_source
 
 # Instructions for the paper's five ManiSkill-5k tasks (ManiSkill tasks carry no language).
 DEFAULT_INSTRUCTIONS = {
@@ -54,36 +57,37 @@ DEFAULT_INSTRUCTIONS = {
     "PushCube-v1": "push the cube to the goal",
     "StackCube-v1": "stack the red cube on the green cube",
 }
-# OpenGL camera axes (x right, y up, looking along -z) -> OpenCV (x right, y down, looking along +z).
-GL_TO_CV = np.diag([1.0, -1.0, -1.0, 1.0])
-REPLAY_HINT = ("replay the demos with their frames first, on a machine where ManiSkill renders: python -m "
-               "mani_skill.trajectory.replay_trajectory --traj-path {path} --save-traj --obs-mode rgb (or render "
-               "videos with --save-video and pass them with --videos)")
+RENDER_AGAIN = "render it again"  # what to do about a damaged --videos file
+REPLAY_HINT = (
+    "replay the demos with their frames first, on a machine where ManiSkill renders: python -m "
+    "mani_skill.trajectory.replay_trajectory --traj-path {path} --save-traj --obs-mode rgb (or render "
+    "videos with --save-video and pass them with --videos)"
+)
 
 
 # ------------------------------------------------------------------------------------------ camera
 def _intrinsics(values) -> np.ndarray:
-    K = np.asarray(values, dtype=np.float64)
-    if K.shape == (4,):
-        fx, fy, cx, cy = K
-        K = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1]])
-    K = K.reshape(-1, 3, 3) if K.size % 9 == 0 and K.size else K
-    if (K.ndim != 3 or not np.isfinite(K).all() or (K[:, 0, 0] <= 0).any() or (K[:, 1, 1] <= 0).any()
-            or not np.allclose(K[:, 2], [0, 0, 1])):
-        raise ValueError(f"camera intrinsics must be fx fy cx cy or a 3x3 matrix [[fx,0,cx],[0,fy,cy],[0,0,1]] "
-                         f"with fx, fy > 0; got {np.asarray(values).tolist()}.")
-    return K
+    matrix = np.asarray(values, dtype=np.float64)
+    if matrix.shape == (4,):
+        matrix = pinhole_intrinsics(*matrix)
+    matrix = matrix.reshape(-1, 3, 3) if matrix.size % 9 == 0 and matrix.size else matrix
+    if matrix.ndim != 3 or not is_pinhole(matrix):
+        raise ValueError(
+            "camera intrinsics must be fx fy cx cy or a 3x3 matrix [[fx,0,cx],[0,fy,cy],[0,0,1]] with fx, "
+            f"fy > 0; got {np.asarray(values).tolist()}."
+        )
+    return matrix
 
 
 def _camera_to_world(values, convention: str) -> np.ndarray:
-    T = np.asarray(values, dtype=np.float64)
-    T = T.reshape(-1, 4, 4) if T.size % 16 == 0 and T.size else T
-    rigid = T.ndim == 3 and np.isfinite(T).all() and np.allclose(T[:, 3], [0, 0, 0, 1]) and np.allclose(
-        T[:, :3, :3] @ T[:, :3, :3].transpose(0, 2, 1), np.eye(3), atol=1e-4)
-    if not rigid:
-        raise ValueError(f"camera extrinsics must be a rigid 4x4 camera-to-world matrix [[R, t], [0, 0, 0, 1]] "
-                         f"(16 row-major values); got {np.asarray(values).tolist()}.")
-    return T @ GL_TO_CV if convention == "opengl" else T
+    matrix = np.asarray(values, dtype=np.float64)
+    matrix = matrix.reshape(-1, 4, 4) if matrix.size % 16 == 0 and matrix.size else matrix
+    if matrix.ndim != 3 or not is_rigid(matrix):
+        raise ValueError(
+            "camera extrinsics must be a rigid 4x4 camera-to-world matrix [[R, t], [0, 0, 0, 1]] (16 "
+            f"row-major values); got {np.asarray(values).tolist()}."
+        )
+    return opengl_to_opencv(matrix) if convention == "opengl" else matrix
 
 
 @dataclass
@@ -95,10 +99,13 @@ class Camera:
 
     def at(self, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """Per-step (K, T) for ``steps`` steps (a fixed camera is repeated)."""
-        K, T = self.intrinsics, self.camera_to_world
-        if len(K) not in (1, steps) or len(T) not in (1, steps):
-            raise EpisodeError(f"the camera has {len(K)} intrinsics and {len(T)} poses for {steps} steps")
-        return np.broadcast_to(K, (steps, 3, 3)), np.broadcast_to(T, (steps, 4, 4))
+        intrinsics, camera_to_world = self.intrinsics, self.camera_to_world
+        if len(intrinsics) not in (1, steps) or len(camera_to_world) not in (1, steps):
+            raise EpisodeError(
+                f"the camera has {len(intrinsics)} intrinsics and {len(camera_to_world)} poses for {steps} "
+                "steps"
+            )
+        return np.broadcast_to(intrinsics, (steps, 3, 3)), np.broadcast_to(camera_to_world, (steps, 4, 4))
 
 
 def camera_from_json(path: Path) -> Camera:
@@ -107,7 +114,9 @@ def camera_from_json(path: Path) -> Camera:
         intrinsics = spec["intrinsics"]
         if isinstance(intrinsics, dict):
             intrinsics = [intrinsics[k] for k in ("fx", "fy", "cx", "cy")]
-        return Camera(_intrinsics(intrinsics), _camera_to_world(spec["extrinsics"], spec.get("convention", "opencv")))
+        return Camera(
+            _intrinsics(intrinsics), _camera_to_world(spec["extrinsics"], spec.get("convention", "opencv"))
+        )
     except FileNotFoundError as err:
         raise FileNotFoundError(f"camera file {path} not found") from err
     except (json.JSONDecodeError, KeyError, TypeError) as err:
@@ -119,34 +128,18 @@ def camera_from_json(path: Path) -> Camera:
 
 def camera_from_obs(group, sensor: str) -> Camera:
     params = group[f"obs/sensor_param/{sensor}"]
-    K = _intrinsics(params["intrinsic_cv"][:])
+    intrinsics = _intrinsics(params["intrinsic_cv"][:])
     if "extrinsic_cv" in params:  # world -> camera, OpenCV axes, (N, 3, 4)
         world_to_camera = np.zeros((len(params["extrinsic_cv"]), 4, 4))
         world_to_camera[:, :3] = params["extrinsic_cv"][:]
         world_to_camera[:, 3, 3] = 1.0
-        return Camera(K, np.linalg.inv(world_to_camera))
-    return Camera(K, _camera_to_world(params["cam2world_gl"][:], "opengl"))
-
-
-def project(points: np.ndarray, K: np.ndarray, camera_to_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World points (N, 3) seen by per-step cameras -> pixels (N, 2) and depth along the optical axis (N,)."""
-    R, t = camera_to_world[:, :3, :3], camera_to_world[:, :3, 3]
-    in_camera = np.einsum("nji,nj->ni", R, points - t)  # R^T (p - t)
-    depth = in_camera[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pixels = np.einsum("nij,nj->ni", K, in_camera)[:, :2] / depth[:, None]
-    return pixels, depth
+        return Camera(intrinsics, np.linalg.inv(world_to_camera))
+    return Camera(intrinsics, _camera_to_world(params["cam2world_gl"][:], "opengl"))
 
 
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(N, 4) unit quaternions (w, x, y, z), SAPIEN's order -> (N, 3, 3) rotations."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], 1)
+    """(N, 4) quaternions (w, x, y, z), SAPIEN's order -> (N, 3, 3) rotations (scipy normalises them)."""
+    return Rotation.from_quat(q, scalar_first=True).as_matrix()
 
 
 # ------------------------------------------------------------------------------------------- labels
@@ -157,9 +150,15 @@ def object_track(actor_states: np.ndarray, offset: np.ndarray) -> np.ndarray:
 
 
 def frame_labels(pixels, depth, width, height, args) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Waypoints (N, T, 2) of every step, and per step whether a waypoint is behind the camera or off the image."""
-    indices = waypoint_indices(len(pixels), np.arange(len(pixels)), stride=args.stride, sampling=args.sampling,
-                               last_at_track_end=args.last_at_track_end)
+    """Waypoints (N, T, 2) of every step, and per step whether a waypoint is behind the camera or off
+    the image."""
+    indices = waypoint_indices(
+        len(pixels),
+        np.arange(len(pixels)),
+        stride=args.stride,
+        sampling=args.sampling,
+        last_at_track_end=args.last_at_track_end,
+    )
     behind_point = ~(depth > 1e-6)
     with np.errstate(invalid="ignore"):
         waypoints = normalize_points(np.where(behind_point[:, None], 0.0, pixels), width, height)[indices]
@@ -183,50 +182,9 @@ class StoredFrames:
             try:
                 yield np.ascontiguousarray(np.asarray(self.dataset[step])[..., :3])
             except OSError as err:
-                raise EpisodeError(f"{self.traj} frame {step} cannot be read ({err}): the h5 file is damaged") from err
-
-
-class VideoFrames:
-    """Frames rendered to ``<episode_id>.mp4`` (ManiSkill's ``--save-video``), decoded with PyAV."""
-
-    def __init__(self, path: Path):
-        if not path.is_file():
-            raise EpisodeError(f"missing video {path}")
-        self.path = path
-
-    def _open(self):
-        import av
-
-        try:
-            container = av.open(str(self.path))
-        except (OSError, ValueError) as err:  # av.error.* derive from OSError / ValueError
-            raise EpisodeError(f"video {self.path} is corrupt or truncated ({err}); render it again") from err
-        if not container.streams.video:
-            container.close()
-            raise EpisodeError(f"video {self.path} has no video stream: it is corrupt or truncated; render it again")
-        return container
-
-    def __len__(self) -> int:
-        with self._open() as container:
-            stream = container.streams.video[0]
-            return stream.frames or sum(1 for _ in container.decode(stream))
-
-    def size(self) -> tuple[int, int]:
-        with self._open() as container:
-            stream = container.streams.video[0]
-            return stream.height, stream.width
-
-    def read(self, steps: np.ndarray) -> Iterator[np.ndarray]:
-        wanted, step = {int(s) for s in steps}, -1
-        with self._open() as container:
-            try:
-                for step, frame in enumerate(container.decode(video=0)):
-                    if step in wanted:
-                        yield frame.to_ndarray(format="rgb24")
-            except (OSError, ValueError) as err:
-                raise EpisodeError(f"video {self.path} is corrupt after frame {step} ({err}); render it again") from err
-        if wanted and step < max(wanted):
-            raise EpisodeError(f"video {self.path} ends after {step + 1} frames, before frame {max(wanted)}; render it again")
+                raise EpisodeError(
+                    f"{self.traj} frame {step} cannot be read ({err}): the h5 file is damaged"
+                ) from err
 
 
 # ----------------------------------------------------------------------------------------- episodes
@@ -249,8 +207,10 @@ def _episode(h5, meta: dict, source: Source, args, skips: SkipTally) -> Episode:
 
     def frames() -> Iterator[dict]:
         if traj not in h5:
-            raise EpisodeError(f"{traj} is listed in {source.h5_path.with_suffix('.json').name} but missing from "
-                               f"{source.h5_path.name} (the file may be truncated)")
+            raise EpisodeError(
+                f"{traj} is listed in {source.h5_path.with_suffix('.json').name} but missing from "
+                f"{source.h5_path.name} (the file may be truncated)"
+            )
         group = h5[traj]
         needed = [f"env_states/actors/{args.actor}"]
         needed += [] if source.videos else [f"obs/sensor_data/{source.sensor}/rgb"]
@@ -262,41 +222,56 @@ def _episode(h5, meta: dict, source: Source, args, skips: SkipTally) -> Episode:
             states = group[needed[0]][:]
             camera = source.camera or camera_from_obs(group, source.sensor)
             if source.videos:
-                frames_of = VideoFrames(source.videos / f"{meta['episode_id']}.mp4")
+                # Frames rendered to <episode_id>.mp4 by ManiSkill's --save-video.
+                frames_of = VideoReader(source.videos / f"{meta['episode_id']}.mp4", remedy=RENDER_AGAIN)
             else:
                 frames_of = StoredFrames(group[needed[1]], traj)
         except (KeyError, OSError) as err:
             raise EpisodeError(f"{traj} cannot be read ({err}): the h5 file is damaged") from err
         if len(frames_of) != len(states):
-            raise EpisodeError(f"{traj} has {len(frames_of)} frames but {len(states)} env states; they must align")
+            raise EpisodeError(
+                f"{traj} has {len(frames_of)} frames but {len(states)} env states; they must align"
+            )
         bad = np.flatnonzero(~np.isfinite(states[:, :7]).all(axis=1))
         if len(bad):
-            raise EpisodeError(f"{traj}: the pose of actor '{args.actor}' is NaN at step(s) {bad[:10].tolist()}")
-        K, camera_to_world = camera.at(len(states))
-        pixels, depth = project(object_track(states, np.asarray(args.point_offset, dtype=np.float64)), K, camera_to_world)
+            raise EpisodeError(
+                f"{traj}: the pose of actor '{args.actor}' is NaN at step(s) {bad[:10].tolist()}"
+            )
+        intrinsics, camera_to_world = camera.at(len(states))
+        pixels, depth = project(
+            object_track(states, np.asarray(args.point_offset, dtype=np.float64)), intrinsics, camera_to_world
+        )
         height, width = source.frame_size
         waypoints, behind, outside = frame_labels(pixels, depth, width, height, args)
         keep = ~(behind | outside)
         if not keep.any():
-            raise EpisodeError(f"{traj}: the projected object leaves the {width}x{height} image or lies behind the "
-                               f"camera in every frame (first pixel {pixels[0].round(1).tolist()}); check the camera")
+            raise EpisodeError(
+                f"{traj}: the projected object leaves the {width}x{height} image or lies behind the camera "
+                f"in every frame (first pixel {pixels[0].round(1).tolist()}); check the camera"
+            )
         scale = np.diag([1.0, 1.0, 1.0])
         if args.resize:  # intrinsics of the stretched frames
             scale = np.diag([args.resize[1] / width, args.resize[0] / height, 1.0])
         mask = np.ones(DEFAULT_NUM_WAYPOINTS, dtype=np.float32)
-        for step, image in zip(np.flatnonzero(keep), frames_of.read(np.flatnonzero(keep)), strict=True):
-            if image.shape[:2] != (height, width):
-                raise EpisodeError(f"{traj} frame {step} is {image.shape[1]}x{image.shape[0]}, not {width}x{height} "
-                                   "like the first trajectory's frames")
-            if args.resize:
-                image = resize_image(image, *args.resize)
-            yield {
-                camera_key: image,
-                WAYPOINTS: waypoints[step],
-                WAYPOINTS_MASK: mask,
-                CAMERA_INTRINSICS: (scale @ K[step]).reshape(9).astype(np.float32),
-                CAMERA_EXTRINSICS: camera_to_world[step].reshape(16).astype(np.float32),
-            }
+        try:
+            for step, image in zip(np.flatnonzero(keep), frames_of.read(np.flatnonzero(keep)), strict=True):
+                if image.shape[:2] != (height, width):
+                    raise EpisodeError(
+                        f"{traj} frame {step} is {image.shape[1]}x{image.shape[0]}, not {width}x{height} "
+                        "like the first trajectory's frames"
+                    )
+                if args.resize:
+                    image = resize_image(image, *args.resize)
+                yield {
+                    camera_key: image,
+                    WAYPOINTS: waypoints[step],
+                    WAYPOINTS_MASK: mask,
+                    CAMERA_INTRINSICS: (scale @ intrinsics[step]).reshape(9).astype(np.float32),
+                    CAMERA_EXTRINSICS: camera_to_world[step].reshape(16).astype(np.float32),
+                }
+        finally:
+            if isinstance(frames_of, VideoReader):
+                frames_of.close()
         skips.add("frames", "a waypoint lies behind the camera", int(behind.sum()))
         skips.add("frames", "a waypoint leaves the image", int(outside.sum()))
 
@@ -325,8 +300,10 @@ def _episodes(source: Source, args, skips: SkipTally) -> Iterator[Episode]:
                     continue
                 episode = _episode(h5, meta, source, args, skips)
             except (KeyError, TypeError, AttributeError) as err:
-                episode = failed_episode(f"maniskill/{source.env_id}/{source.h5_path.stem}/episodes[{number}]",
-                                         EpisodeError(f"episodes[{number}] of the JSON is malformed ({err!r})"))
+                episode = failed_episode(
+                    f"maniskill/{source.env_id}/{source.h5_path.stem}/episodes[{number}]",
+                    EpisodeError(f"episodes[{number}] of the JSON is malformed ({err!r})"),
+                )
             yield episode
 
 
@@ -339,43 +316,69 @@ def _open_source(args) -> Source:
         raise FileNotFoundError(f"ManiSkill trajectory {path} not found.")
     json_path = args.metadata or path.with_suffix(".json")
     if not json_path.is_file():
-        raise FileNotFoundError(f"{json_path} not found: ManiSkill writes a JSON (env_info, episodes) next to every "
-                                "trajectory .h5; pass it with --metadata if it lives elsewhere.")
+        raise FileNotFoundError(
+            f"{json_path} not found: ManiSkill writes a JSON (env_info, episodes) next to every trajectory "
+            ".h5; pass it with --metadata if it lives elsewhere."
+        )
     try:
         metadata = json.loads(json_path.read_text())
         env_id, episodes = metadata["env_info"]["env_id"], list(metadata["episodes"])
     except (json.JSONDecodeError, KeyError, TypeError) as err:
-        raise ValueError(f"{json_path} is not ManiSkill trajectory metadata with env_info.env_id and episodes "
-                         f"({err!r}); it may be truncated: download or record it again.") from err
+        raise ValueError(
+            f"{json_path} is not ManiSkill trajectory metadata with env_info.env_id and episodes ({err!r}); "
+            "it may be truncated: download or record it again."
+        ) from err
     if not args.instruction and env_id not in DEFAULT_INSTRUCTIONS:
-        raise ValueError(f"No default instruction for ManiSkill task {env_id!r} (known: {sorted(DEFAULT_INSTRUCTIONS)}); "
-                         "pass --instruction.")
+        raise ValueError(
+            f"No default instruction for ManiSkill task {env_id!r} (known: {sorted(DEFAULT_INSTRUCTIONS)}); "
+            "pass --instruction."
+        )
     try:
         h5 = h5py.File(path, "r")
     except OSError as err:
-        raise ValueError(f"{path} cannot be read as HDF5 ({err}). The file is corrupt or truncated: download or "
-                         "record it again.") from err
+        raise ValueError(
+            f"{path} cannot be read as HDF5 ({err}). The file is corrupt or truncated: download or record it "
+            "again."
+        ) from err
     with h5:
-        first = next((h5[f"traj_{e['episode_id']}"] for e in episodes if f"traj_{e.get('episode_id')}" in h5), None)
+        first = next(
+            (h5[f"traj_{e['episode_id']}"] for e in episodes if f"traj_{e.get('episode_id')}" in h5), None
+        )
         if first is None:
             raise ValueError(f"{path} holds none of the {len(episodes)} trajectories its JSON lists.")
         actors = list(first["env_states/actors"]) if "env_states/actors" in first else []
         if args.actor not in actors:
-            raise ValueError(f"Actor {args.actor!r} is not in {first.name}/env_states/actors of {path.name}; "
-                             f"its actors are {actors}. Pass the manipulated object with --actor.")
+            raise ValueError(
+                f"Actor {args.actor!r} is not in {first.name}/env_states/actors of {path.name}; its actors "
+                f"are {actors}. Pass the manipulated object with --actor."
+            )
         if args.videos:
-            return Source(path, env_id, episodes, None, _video_frame_size(args, episodes), _user_camera(args), args.videos)
-        sensors = [s for s in (first["obs/sensor_data"] if "obs/sensor_data" in first else []) if "rgb" in first[f"obs/sensor_data/{s}"]]
+            return Source(
+                path,
+                env_id,
+                episodes,
+                None,
+                _video_frame_size(args, episodes),
+                _user_camera(args),
+                args.videos,
+            )
+        sensors = [s for s in first.get("obs/sensor_data", []) if "rgb" in first[f"obs/sensor_data/{s}"]]
         if not sensors:
-            raise ValueError(f"{path.name} stores no RGB frames (no obs/sensor_data/<camera>/rgb in {first.name}); "
-                             + REPLAY_HINT.format(path=path))
+            raise ValueError(
+                f"{path.name} stores no RGB frames (no obs/sensor_data/<camera>/rgb in {first.name}); "
+                + REPLAY_HINT.format(path=path)
+            )
         sensor = args.sensor or (sensors[0] if len(sensors) == 1 else None)
         if sensor not in sensors:
-            raise ValueError(f"Pick the frames' camera with --sensor: {path.name} has RGB frames from {sensors}.")
+            raise ValueError(
+                f"Pick the frames' camera with --sensor: {path.name} has RGB frames from {sensors}."
+            )
         frame_size = tuple(first[f"obs/sensor_data/{sensor}/rgb"].shape[1:3])
         if args.camera_from_obs and f"obs/sensor_param/{sensor}" not in first:
-            raise ValueError(f"{path.name} has no obs/sensor_param/{sensor}: give the camera with --camera-json or "
-                             "--intrinsics and --extrinsics.")
+            raise ValueError(
+                f"{path.name} has no obs/sensor_param/{sensor}: give the camera with --camera-json or "
+                "--intrinsics and --extrinsics."
+            )
     return Source(path, env_id, episodes, sensor, frame_size, _user_camera(args))
 
 
@@ -384,11 +387,15 @@ def _video_frame_size(args, episodes: list[dict]) -> tuple[int, int]:
     if not args.videos.is_dir():
         raise FileNotFoundError(f"Video folder {args.videos} not found.")
     if args.camera_from_obs:
-        raise ValueError("--camera-from-obs describes the stored sensor frames, not rendered videos: give the render "
-                         "camera with --camera-json or --intrinsics and --extrinsics.")
+        raise ValueError(
+            "--camera-from-obs describes the stored sensor frames, not rendered videos: give the render "
+            "camera with --camera-json or --intrinsics and --extrinsics."
+        )
     for entry in episodes:
         try:
-            return VideoFrames(args.videos / f"{entry['episode_id']}.mp4").size()
+            with VideoReader(args.videos / f"{entry['episode_id']}.mp4", remedy=RENDER_AGAIN) as reader:
+                width, height = reader.original_size
+            return height, width
         except (EpisodeError, KeyError):
             continue
     raise ValueError(f"No readable <episode_id>.mp4 in {args.videos} for the trajectories the JSON lists.")
@@ -400,36 +407,83 @@ def _user_camera(args) -> Camera | None:
     if args.camera_json:
         return camera_from_json(args.camera_json)
     if args.intrinsics is None or args.extrinsics is None:
-        raise ValueError("Give the camera that took the frames: --camera-json FILE, or --intrinsics FX FY CX CY with "
-                         "--extrinsics (16 row-major values of the 4x4 camera-to-world), or --camera-from-obs.")
+        raise ValueError(
+            "Give the camera that took the frames: --camera-json FILE, or --intrinsics FX FY CX CY with "
+            "--extrinsics (16 row-major values of the 4x4 camera-to-world), or --camera-from-obs."
+        )
     return Camera(_intrinsics(args.intrinsics), _camera_to_world(args.extrinsics, args.extrinsics_convention))
 
 
 # -------------------------------------------------------------------------------------------- CLI
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--trajectory", type=Path, required=True, help="trajectory.<obs>.<control>.<backend>.h5 with RGB frames")
-    parser.add_argument("--metadata", type=Path, default=None, help="its JSON (default: the .h5 path with .json)")
-    parser.add_argument("--actor", required=True, help="the manipulated object's name in env_states/actors (e.g. cube)")
-    parser.add_argument("--point-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "Z"),
-                        help="project this point of the object (metres, in the object's frame) instead of its origin")
-    parser.add_argument("--sensor", default=None, help="camera under obs/sensor_data whose frames to use (default: the only one)")
-    parser.add_argument("--videos", type=Path, default=None,
-                        help="take frames from rendered videos <videos>/<episode_id>.mp4 (replay with --save-video) "
-                             "instead of stored RGB observations; the camera must then be given")
-    parser.add_argument("--instruction", default=None,
-                        help=f"instruction of every episode (default: one per known task: {sorted(DEFAULT_INSTRUCTIONS)})")
-    parser.add_argument("--include-failed", action="store_true", help="keep trajectories that did not succeed")
+    parser.add_argument(
+        "--trajectory",
+        type=Path,
+        required=True,
+        help="trajectory.<obs>.<control>.<backend>.h5 with RGB frames",
+    )
+    parser.add_argument(
+        "--metadata", type=Path, default=None, help="its JSON (default: the .h5 path with .json)"
+    )
+    parser.add_argument(
+        "--actor", required=True, help="the manipulated object's name in env_states/actors (e.g. cube)"
+    )
+    parser.add_argument(
+        "--point-offset",
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 0.0),
+        metavar=("X", "Y", "Z"),
+        help="project this point of the object (metres, in the object's frame) instead of its origin",
+    )
+    parser.add_argument(
+        "--sensor",
+        default=None,
+        help="camera under obs/sensor_data whose frames to use (default: the only one)",
+    )
+    parser.add_argument(
+        "--videos",
+        type=Path,
+        default=None,
+        help="take frames from rendered videos <videos>/<episode_id>.mp4 (replay with --save-video) "
+        "instead of stored RGB observations; the camera must then be given",
+    )
+    parser.add_argument(
+        "--instruction",
+        default=None,
+        help=f"instruction of every episode (default: one per known task: {sorted(DEFAULT_INSTRUCTIONS)})",
+    )
+    parser.add_argument(
+        "--include-failed", action="store_true", help="keep trajectories that did not succeed"
+    )
     camera = parser.add_argument_group("camera (one of)")
-    camera.add_argument("--camera-json", type=Path, default=None,
-                        help="JSON with 'intrinsics' (3x3 or fx fy cx cy), 'extrinsics' (4x4 camera-to-world), "
-                             "optional 'convention' ('opencv' default, or 'opengl')")
+    camera.add_argument(
+        "--camera-json",
+        type=Path,
+        default=None,
+        help="JSON with 'intrinsics' (3x3 or fx fy cx cy), 'extrinsics' (4x4 camera-to-world), "
+        "optional 'convention' ('opencv' default, or 'opengl')",
+    )
     camera.add_argument("--intrinsics", type=float, nargs=4, default=None, metavar=("FX", "FY", "CX", "CY"))
-    camera.add_argument("--extrinsics", type=float, nargs=16, default=None, metavar="T",
-                        help="16 row-major values of the 4x4 camera-to-world matrix")
-    camera.add_argument("--extrinsics-convention", choices=("opencv", "opengl"), default="opencv",
-                        help="camera axes of --extrinsics: OpenCV (x right, y down, z forward; default) or OpenGL")
-    camera.add_argument("--camera-from-obs", action="store_true",
-                        help="use the per-step obs/sensor_param/<sensor> the trajectory stores with its frames")
+    camera.add_argument(
+        "--extrinsics",
+        type=float,
+        nargs=16,
+        default=None,
+        metavar="T",
+        help="16 row-major values of the 4x4 camera-to-world matrix",
+    )
+    camera.add_argument(
+        "--extrinsics-convention",
+        choices=("opencv", "opengl"),
+        default="opencv",
+        help="camera axes of --extrinsics: OpenCV (x right, y down, z forward; default) or OpenGL",
+    )
+    camera.add_argument(
+        "--camera-from-obs",
+        action="store_true",
+        help="use the per-step obs/sensor_param/<sensor> the trajectory stores with its frames",
+    )
     add_frame_arguments(parser, default_fps=20)
     add_track_arguments(parser)
 
@@ -437,7 +491,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def plan(args: argparse.Namespace) -> ConversionPlan:
     source = _open_source(args)
     height, width = tuple(args.resize) if args.resize else source.frame_size
-    features = waypoint_features({args.camera: (height, width)}, use_videos=args.video, camera_calibration=True)
+    features = waypoint_features(
+        {args.camera: (height, width)}, use_videos=args.video, camera_calibration=True
+    )
     if args.resize:  # errors in pixels of the original frames (lerobot-a0-eval reads it)
         record_original_image_size(features, width=source.frame_size[1], height=source.frame_size[0])
     skips = SkipTally()
@@ -450,5 +506,9 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
     )
 
 
-register_source("maniskill", "ManiSkill3 demos (h5 + json): waypoints from the object's pose through a camera",
-                add_arguments, plan)
+register_source(
+    "maniskill",
+    "ManiSkill3 demos (h5 + json): waypoints from the object's pose through a camera",
+    add_arguments,
+    plan,
+)

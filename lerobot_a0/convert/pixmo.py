@@ -28,10 +28,10 @@ import torch
 from ..data.contract import WAYPOINTS, WAYPOINTS_MASK, image_key, waypoint_features
 from ..data.waypoints import single_point_label
 from ..data.writer import Episode, EpisodeError
-from ._common import SkipTally, add_frame_arguments, failed_episode
 from ..model.geometry import Letterbox
+from ._common import SkipTally, add_frame_arguments, failed_episode
 from ._images import load_rgb, sha256_of_file
-from .cli import ConversionPlan, register_source
+from .registry import ConversionPlan, register_source
 
 REQUIRED_COLUMNS = ("image_sha256", "points", "label")
 OPTIONAL_COLUMNS = ("image_url", "count", "collection_method")
@@ -50,10 +50,14 @@ def table_files(path: Path) -> list[Path]:
     if path.is_dir():
         files = sorted(p for p in path.rglob("*") if p.suffix in (".parquet", ".jsonl"))
         if not files:
-            raise FileNotFoundError(f"No .parquet or .jsonl files in {path}: pass the pixmo-points table (its data/ folder).")
+            raise FileNotFoundError(
+                f"No .parquet or .jsonl files in {path}: pass the pixmo-points table (its data/ folder)."
+            )
         return files
     if not path.is_file():
-        raise FileNotFoundError(f"PixMo table {path} not found: pass a parquet shard, a .jsonl file or their folder.")
+        raise FileNotFoundError(
+            f"PixMo table {path} not found: pass a parquet shard, a .jsonl file or their folder."
+        )
     return [path]
 
 
@@ -77,10 +81,14 @@ def check_table(files: list[Path]) -> None:
         try:
             columns = list(json.loads(line))
         except json.JSONDecodeError as err:
-            raise ValueError(f"{first} is not JSON lines ({err}); pass the pixmo-points parquet or .jsonl table.") from err
+            raise ValueError(
+                f"{first} is not JSON lines ({err}); pass the pixmo-points parquet or .jsonl table."
+            ) from err
     missing = [c for c in REQUIRED_COLUMNS if c not in columns]
     if missing:
-        raise ValueError(f"{first} has no column(s) {missing} (it has {columns}); is it the allenai/pixmo-points table?")
+        raise ValueError(
+            f"{first} has no column(s) {missing} (it has {columns}); is it the allenai/pixmo-points table?"
+        )
 
 
 def iter_rows(files: list[Path]) -> Iterator[tuple[str, dict | Exception]]:
@@ -98,7 +106,10 @@ def iter_rows(files: list[Path]) -> Iterator[tuple[str, dict | Exception]]:
                         yield f"{path.name}:{row}", record
                         row += 1
             except Exception as err:  # noqa: BLE001
-                yield f"{path.name}:{row}", EpisodeError(f"{path} is damaged after row {row} ({err}); download it again")
+                yield (
+                    f"{path.name}:{row}",
+                    EpisodeError(f"{path} is damaged after row {row} ({err}); download it again"),
+                )
         else:
             with open(path, encoding="utf-8") as file:
                 for line_number, line in enumerate(file, start=1):
@@ -107,7 +118,10 @@ def iter_rows(files: list[Path]) -> Iterator[tuple[str, dict | Exception]]:
                     try:
                         yield f"{path.name}:{line_number}", json.loads(line)
                     except json.JSONDecodeError as err:
-                        yield f"{path.name}:{line_number}", EpisodeError(f"line {line_number} of {path} is not JSON ({err})")
+                        yield (
+                            f"{path.name}:{line_number}",
+                            EpisodeError(f"line {line_number} of {path} is not JSON ({err})"),
+                        )
 
 
 # ----------------------------------------------------------------------------------------- images
@@ -150,8 +164,10 @@ class ImageStore:
             raise EpisodeError(f"could not fetch {url} ({err})") from err
         actual = hashlib.sha256(content).hexdigest()
         if actual != sha256:
-            raise EpisodeError(f"{url} served an image with sha256 {actual}, expected {sha256}: the image changed "
-                               "since PixMo was annotated")
+            raise EpisodeError(
+                f"{url} served an image with sha256 {actual}, expected {sha256}: the image changed "
+                "since PixMo was annotated"
+            )
         path = self.folder / sha256
         tmp = path.with_suffix(".part")
         tmp.write_bytes(content)
@@ -185,8 +201,12 @@ def _episode(record: dict, ctx: argparse.Namespace, store: ImageStore, last: dic
     def frames() -> Iterator[dict]:
         if not label:
             raise EpisodeError("the row has an empty label, so there is no instruction")
-        if ctx.point_units == "percent" and not (np.isfinite([x, y]).all() and 0 <= x <= 100 and 0 <= y <= 100):
-            raise EpisodeError(f"point ({x}, {y}) lies outside the image (PixMo points are percentages, 0-100)")
+        if ctx.point_units == "percent" and not (
+            np.isfinite([x, y]).all() and 0 <= x <= 100 and 0 <= y <= 100
+        ):
+            raise EpisodeError(
+                f"point ({x}, {y}) lies outside the image (PixMo points are percentages, 0-100)"
+            )
         if last.get("sha256") != sha256:  # consecutive rows often share an image: decode it once
             image = load_rgb(store.path_of(sha256, record.get("image_url")))
             # The model's own letterbox: stored frames and labels follow the convention it trains with.
@@ -197,8 +217,10 @@ def _episode(record: dict, ctx: argparse.Namespace, store: ImageStore, last: dic
             uv = np.array([x / 100.0, y / 100.0])
         else:
             uv = np.array([x / letterbox.width, y / letterbox.height])
-            if not (np.isfinite(uv).all() and (0 <= uv).all() and (uv <= 1).all()):
-                raise EpisodeError(f"point ({x}, {y}) lies outside the {letterbox.width}x{letterbox.height} image")
+            if not (np.isfinite(uv).all() and (uv >= 0).all() and (uv <= 1).all()):
+                raise EpisodeError(
+                    f"point ({x}, {y}) lies outside the {letterbox.width}x{letterbox.height} image"
+                )
         square_uv = letterbox.to_square(torch.from_numpy(uv[None])).numpy()[0]
         waypoints, mask = single_point_label(square_uv, 1, 1)
         yield {camera_key: last["image"], WAYPOINTS: waypoints, WAYPOINTS_MASK: mask}
@@ -206,7 +228,9 @@ def _episode(record: dict, ctx: argparse.Namespace, store: ImageStore, last: dic
     return Episode(source_id=source_id, task=instruction_for(label) if label else "point", frames=frames())
 
 
-def _episodes(args: argparse.Namespace, files: list[Path], store: ImageStore, skips: SkipTally) -> Iterator[Episode]:
+def _episodes(
+    args: argparse.Namespace, files: list[Path], store: ImageStore, skips: SkipTally
+) -> Iterator[Episode]:
     last: dict = {}
     for row_id, record in iter_rows(files):
         if isinstance(record, Exception):
@@ -216,11 +240,17 @@ def _episodes(args: argparse.Namespace, files: list[Path], store: ImageStore, sk
             points = record.get("points") or []
             method = record.get("collection_method")
             if args.collection_method != "any" and method != args.collection_method:
-                skips.add("rows", f"collected by '{method}', not '{args.collection_method}' (--collection-method)")
+                skips.add(
+                    "rows", f"collected by '{method}', not '{args.collection_method}' (--collection-method)"
+                )
                 continue
             if len(points) != 1:
-                skips.add("rows", "without a point (PixMo-One-Point keeps exactly one)" if not points
-                          else "with 2 or more points (PixMo-One-Point keeps exactly one)")
+                skips.add(
+                    "rows",
+                    "without a point (PixMo-One-Point keeps exactly one)"
+                    if not points
+                    else "with 2 or more points (PixMo-One-Point keeps exactly one)",
+                )
                 continue
             yield _episode(record, args, store, last)
         except (KeyError, TypeError, ValueError) as err:
@@ -229,22 +259,51 @@ def _episodes(args: argparse.Namespace, files: list[Path], store: ImageStore, sk
 
 # -------------------------------------------------------------------------------------------- CLI
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--table", type=Path, required=True,
-                        help="the allenai/pixmo-points table: a parquet shard, a .jsonl file, or a folder of them")
-    parser.add_argument("--images", type=Path, required=True,
-                        help="folder of images named by their sha256 (<sha256> or <sha256>.<ext>); the download cache")
-    parser.add_argument("--download", action="store_true",
-                        help="fetch images missing from --images from their image_url (needs internet); off by default")
-    parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for one image download (default: 30)")
-    parser.add_argument("--image-size", type=int, default=DEFAULT_IMAGE_SIZE,
-                        help=f"side of the square frames: images are letterboxed into it (default: {DEFAULT_IMAGE_SIZE})")
-    parser.add_argument("--pad-value", type=int, default=DEFAULT_PAD_VALUE,
-                        help=f"grey level of the letterbox padding (default: {DEFAULT_PAD_VALUE})")
-    parser.add_argument("--point-units", choices=("percent", "pixels"), default="percent",
-                        help="units of the table's points: percent of the image, 0-100, as the released table stores "
-                             "them (default), or pixels")
-    parser.add_argument("--collection-method", choices=("any", "pointing", "counting"), default="any",
-                        help="keep rows of one collection method only (default: any)")
+    parser.add_argument(
+        "--table",
+        type=Path,
+        required=True,
+        help="the allenai/pixmo-points table: a parquet shard, a .jsonl file, or a folder of them",
+    )
+    parser.add_argument(
+        "--images",
+        type=Path,
+        required=True,
+        help="folder of images named by their sha256 (<sha256> or <sha256>.<ext>); the download cache",
+    )
+    parser.add_argument(
+        "--download",
+        action="store_true",
+        help="fetch images missing from --images from their image_url (needs internet); off by default",
+    )
+    parser.add_argument(
+        "--timeout", type=float, default=30.0, help="seconds to wait for one image download (default: 30)"
+    )
+    parser.add_argument(
+        "--image-size",
+        type=int,
+        default=DEFAULT_IMAGE_SIZE,
+        help=f"side of the square frames: images are letterboxed into it (default: {DEFAULT_IMAGE_SIZE})",
+    )
+    parser.add_argument(
+        "--pad-value",
+        type=int,
+        default=DEFAULT_PAD_VALUE,
+        help=f"grey level of the letterbox padding (default: {DEFAULT_PAD_VALUE})",
+    )
+    parser.add_argument(
+        "--point-units",
+        choices=("percent", "pixels"),
+        default="percent",
+        help="units of the table's points: percent of the image, 0-100, as the released table stores "
+        "them (default), or pixels",
+    )
+    parser.add_argument(
+        "--collection-method",
+        choices=("any", "pointing", "counting"),
+        default="any",
+        help="keep rows of one collection method only (default: any)",
+    )
     add_frame_arguments(parser, default_fps=1, resize=False)
 
 
@@ -258,8 +317,10 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
     if args.download:
         args.images.mkdir(parents=True, exist_ok=True)
     elif not args.images.is_dir():
-        raise FileNotFoundError(f"Image folder {args.images} not found: pass the folder of PixMo images named by "
-                                "sha256, or add --download to fetch them into it.")
+        raise FileNotFoundError(
+            f"Image folder {args.images} not found: pass the folder of PixMo images named by "
+            "sha256, or add --download to fetch them into it."
+        )
     skips = SkipTally()
     store = ImageStore(args.images, download=args.download, timeout=args.timeout)
     return ConversionPlan(
@@ -270,4 +331,6 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
     )
 
 
-register_source("pixmo", "PixMo-Points single-point samples (PixMo-One-Point) as one-frame episodes", add_arguments, plan)
+register_source(
+    "pixmo", "PixMo-Points single-point samples (PixMo-One-Point) as one-frame episodes", add_arguments, plan
+)

@@ -17,14 +17,21 @@ indices, which query every ``observation.*`` key per sample (~12x slower data lo
 Passed through untouched: ``observation.state``, ``action``,
 ``observation.camera_intrinsics`` (3x3 row-major, flattened to 9) and
 ``observation.camera_extrinsics`` (4x4 camera-to-world, row-major, flattened to 16).
+
+What the action-execution planner reads besides those: ``observation.depth`` (float32 (H, W),
+metres along the optical axis) and, for the ``a0_oracle`` policy, ``observation.oracle_waypoints``
+(ground-truth waypoints, as ``observation.waypoints``). The a0_tabletop env gives them under
+LeRobot's raw gym keys (``ENV_*`` below); `env_features_map` says which contract key each becomes.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections import deque
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 
+OBSERVATION_PREFIX = "observation."
 IMAGES_PREFIX = "observation.images."
 PREVIOUS_IMAGES_PREFIX = "observation.previous_images."
 HISTORY_STRIDE_KEY = "history_stride"
@@ -34,7 +41,21 @@ STATE = "observation.state"
 ACTION = "action"
 CAMERA_INTRINSICS = "observation.camera_intrinsics"
 CAMERA_EXTRINSICS = "observation.camera_extrinsics"
+DEPTH = "observation.depth"
+ORACLE_WAYPOINTS = "observation.oracle_waypoints"
 TASK = "task"
+
+CAMERA_INTRINSICS_SHAPE = (9,)  # 3x3 K, row-major
+CAMERA_EXTRINSICS_SHAPE = (16,)  # 4x4 camera-to-world, row-major
+
+# The a0_tabletop env's raw observation keys (LeRobot's gym conventions: ``pixels`` holds one frame
+# per camera, ``agent_pos`` the robot state); `env_features_map` maps them onto the keys above.
+ENV_PIXELS = "pixels"
+ENV_DEPTH = "depth"
+ENV_STATE = "agent_pos"
+ENV_CAMERA_INTRINSICS = "camera_intrinsics"
+ENV_CAMERA_EXTRINSICS = "camera_extrinsics"
+ENV_ORACLE_WAYPOINTS = "oracle_waypoints"
 
 DEFAULT_NUM_WAYPOINTS = 5
 # Where converters that store resized frames note the size the waypoints are normalised by.
@@ -43,6 +64,23 @@ ORIGINAL_SIZE_KEY = "original_image_size"
 
 def image_key(camera: str) -> str:
     return f"{IMAGES_PREFIX}{camera}"
+
+
+def env_pixels_key(camera: str) -> str:
+    """A camera's key in an `EnvConfig`'s ``features``: LeRobot names them ``pixels/<camera>``."""
+    return f"{ENV_PIXELS}/{camera}"
+
+
+def env_features_map(cameras: Iterable[str]) -> dict[str, str]:
+    """`EnvConfig.features_map` of the a0_tabletop env: raw observation key -> data-contract key."""
+    return {
+        ACTION: ACTION,
+        ENV_STATE: STATE,
+        **{env_pixels_key(camera): image_key(camera) for camera in cameras},
+        ENV_DEPTH: DEPTH,
+        ENV_CAMERA_INTRINSICS: CAMERA_INTRINSICS,
+        ENV_CAMERA_EXTRINSICS: CAMERA_EXTRINSICS,
+    }
 
 
 def previous_image_key(camera_or_key: str) -> str:
@@ -97,8 +135,10 @@ def waypoint_features(
         if history_stride < 1:
             raise ValueError(f"history_stride must be >= 1 (frames back), got {history_stride}.")
         for camera in cameras:
-            features[previous_image_key(camera)] = {**features[image_key(camera)],
-                                                    "info": {HISTORY_STRIDE_KEY: int(history_stride)}}
+            features[previous_image_key(camera)] = {
+                **features[image_key(camera)],
+                "info": {HISTORY_STRIDE_KEY: int(history_stride)},
+            }
     features[WAYPOINTS] = {"dtype": "float32", "shape": (num_waypoints, 2), "names": ["waypoint", "uv"]}
     features[WAYPOINTS_MASK] = {"dtype": "float32", "shape": (num_waypoints,), "names": ["waypoint"]}
     if state_dim is not None:
@@ -106,8 +146,8 @@ def waypoint_features(
     if action_dim is not None:
         features[ACTION] = {"dtype": "float32", "shape": (action_dim,), "names": action_names}
     if camera_calibration:
-        features[CAMERA_INTRINSICS] = {"dtype": "float32", "shape": (9,), "names": None}
-        features[CAMERA_EXTRINSICS] = {"dtype": "float32", "shape": (16,), "names": None}
+        features[CAMERA_INTRINSICS] = {"dtype": "float32", "shape": CAMERA_INTRINSICS_SHAPE, "names": None}
+        features[CAMERA_EXTRINSICS] = {"dtype": "float32", "shape": CAMERA_EXTRINSICS_SHAPE, "names": None}
     return features
 
 
@@ -123,13 +163,19 @@ def validate_waypoints(waypoints: np.ndarray, mask: np.ndarray, *, where: str = 
     if waypoints.ndim != 2 or waypoints.shape[1] != 2:
         raise ValueError(f"{where}: {WAYPOINTS} must have shape (T, 2), got {waypoints.shape}.")
     if mask.shape != (waypoints.shape[0],):
-        raise ValueError(f"{where}: {WAYPOINTS_MASK} must have shape ({waypoints.shape[0]},), got {mask.shape}.")
+        raise ValueError(
+            f"{where}: {WAYPOINTS_MASK} must have shape ({waypoints.shape[0]},), got {mask.shape}."
+        )
     if not np.isfinite(waypoints).all():
-        raise ValueError(f"{where}: {WAYPOINTS} contains NaN or inf: {waypoints.tolist()}. Drop or repair this label.")
+        raise ValueError(
+            f"{where}: {WAYPOINTS} contains NaN or inf: {waypoints.tolist()}. Drop or repair this label."
+        )
     if not np.isin(mask, (0.0, 1.0)).all():
         raise ValueError(f"{where}: {WAYPOINTS_MASK} must hold only 0 and 1, got {mask.tolist()}.")
     if mask[0] != 1.0:
-        raise ValueError(f"{where}: the contact point (waypoint 0) must be supervised; mask is {mask.tolist()}.")
+        raise ValueError(
+            f"{where}: the contact point (waypoint 0) must be supervised; mask is {mask.tolist()}."
+        )
     supervised = waypoints[mask > 0]
     if (supervised < 0.0).any() or (supervised > 1.0).any():
         raise ValueError(
@@ -146,7 +192,10 @@ def record_original_image_size(features: dict[str, dict], width: int, height: in
     """
     if width < 1 or height < 1:
         raise ValueError(f"The original image size must be positive, got {width}x{height}.")
-    features[WAYPOINTS].setdefault("info", {})[ORIGINAL_SIZE_KEY] = {"width": int(width), "height": int(height)}
+    features[WAYPOINTS].setdefault("info", {})[ORIGINAL_SIZE_KEY] = {
+        "width": int(width),
+        "height": int(height),
+    }
     return features
 
 
@@ -164,8 +213,6 @@ def previous_frames(frames, history_stride: int, cameras: list[str]):
     """Add ``observation.previous_images.<camera>`` to each frame dict of an episode (an iterable,
     consumed lazily): frame t gets camera frame t - k, or its own in the first k frames, as a
     policy sees it at an episode start."""
-    from collections import deque
-
     past: deque = deque(maxlen=history_stride + 1)
     for frame in frames:
         past.append({camera: frame[image_key(camera)] for camera in cameras})

@@ -4,19 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..camera import pixels_to_uv, uv_to_pixels
 from .contract import DEFAULT_NUM_WAYPOINTS
 
 
 def normalize_points(points_xy: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Pixel (x, y) -> (u, v) = (x / W, y / H) of the original image."""
-    points = np.asarray(points_xy, dtype=np.float64)
-    return (points / np.array([width, height], dtype=np.float64)).astype(np.float32)
+    """Pixel (x, y) -> (u, v) = (x / W, y / H) of the original image, float32 as labels are stored."""
+    return pixels_to_uv(points_xy, width, height).astype(np.float32)
 
 
 def denormalize_points(points_uv: np.ndarray, width: int, height: int) -> np.ndarray:
-    """(u, v) -> pixel (x, y) of the original image."""
-    points = np.asarray(points_uv, dtype=np.float64)
-    return (points * np.array([width, height], dtype=np.float64)).astype(np.float32)
+    """(u, v) -> pixel (x, y) of the original image, float32."""
+    return uv_to_pixels(points_uv, width, height).astype(np.float32)
 
 
 def waypoints_from_track(
@@ -64,7 +63,9 @@ def track_waypoint_labels(
     return waypoints, np.ones(waypoints.shape[:2], dtype=np.float32)
 
 
-def single_point_label(point_xy: np.ndarray, width: int, height: int, num_waypoints: int = DEFAULT_NUM_WAYPOINTS):
+def single_point_label(
+    point_xy: np.ndarray, width: int, height: int, num_waypoints: int = DEFAULT_NUM_WAYPOINTS
+):
     """A contact-point-only label (PixMo-One-Point pretraining): mask [1, 0, ..., 0]."""
     waypoints = np.repeat(normalize_points(np.asarray(point_xy)[None], width, height), num_waypoints, axis=0)
     mask = np.zeros(num_waypoints, dtype=np.float32)

@@ -58,8 +58,8 @@ class WriteSummary:
 
     def __str__(self) -> str:
         lines = [
-            f"written {self.written} episodes ({self.frames} frames), "
-            f"skipped {self.skipped_existing} already present, failed {len(self.failed)}"
+            f"written {self.written} episodes ({self.frames} frames), skipped {self.skipped_existing} "
+            f"already present, failed {len(self.failed)}"
         ]
         lines += [f"  failed {source_id}: {reason}" for source_id, reason in list(self.failed.items())[:20]]
         if len(self.failed) > 20:
@@ -81,7 +81,9 @@ def load_bookkeeping(root: str | Path) -> dict:
     try:
         return json.loads(path.read_text())
     except json.JSONDecodeError as err:
-        raise ValueError(f"{path} is corrupt ({err}); delete it and rerun the conversion without --resume.") from err
+        raise ValueError(
+            f"{path} is corrupt ({err}); delete it and rerun the conversion without --resume."
+        ) from err
 
 
 def load_split(root: str | Path, split: str) -> list[int]:
@@ -143,22 +145,25 @@ class WaypointDatasetWriter:
                 "writing into it, or choose another output folder; nothing was overwritten."
             )
         if resume and has_dataset:
-            self.dataset = LeRobotDataset.resume(repo_id, root=self.root, image_writer_threads=image_writer_threads)
+            self.dataset = LeRobotDataset.resume(
+                repo_id, root=self.root, image_writer_threads=image_writer_threads
+            )
             stored = {k: tuple(v["shape"]) for k, v in self.dataset.meta.features.items()}
             wanted = {k: tuple(v["shape"]) for k, v in features.items()}
             mismatched = {k: (stored.get(k), s) for k, s in wanted.items() if stored.get(k) != s}
             if mismatched:
                 self.dataset.finalize()
                 raise ValueError(
-                    f"Cannot resume {self.root}: its features differ from this run's (stored, wanted): {mismatched}. "
-                    "Use the same conversion options as the first run, or write to a new folder."
+                    f"Cannot resume {self.root}: its features differ from this run's (stored, wanted): "
+                    f"{mismatched}. Use the same conversion options as the first run, or write to a new "
+                    "folder."
                 )
         else:
             if resume and self.root.exists():
                 if any(self.root.iterdir()):
                     raise FileExistsError(
-                        f"{self.root} exists but holds no LeRobot dataset (no meta/info.json): refusing to write "
-                        "into it. Remove it or choose another output folder."
+                        f"{self.root} exists but holds no LeRobot dataset (no meta/info.json): refusing to "
+                        "write into it. Remove it or choose another output folder."
                     )
                 self.root.rmdir()
             self.dataset = LeRobotDataset.create(
@@ -173,9 +178,9 @@ class WaypointDatasetWriter:
         self.bookkeeping = load_bookkeeping(self.root)
         if len(self.bookkeeping["source_ids"]) != self.dataset.meta.total_episodes:
             raise ValueError(
-                f"{self.root / BOOKKEEPING_FILE} lists {len(self.bookkeeping['source_ids'])} episodes but the "
-                f"dataset holds {self.dataset.meta.total_episodes}; the folder was modified outside lerobot_a0. "
-                "Write to a new folder."
+                f"{self.root / BOOKKEEPING_FILE} lists {len(self.bookkeeping['source_ids'])} episodes but "
+                f"the dataset holds {self.dataset.meta.total_episodes}; the folder was modified outside "
+                "lerobot_a0. Write to a new folder."
             )
         self.bookkeeping["test_fraction"] = test_fraction
         self._done = set(self.bookkeeping["source_ids"])
@@ -230,7 +235,9 @@ class WaypointDatasetWriter:
             return self._fail(episode.source_id, err)
         index = len(self.bookkeeping["source_ids"])
         self.bookkeeping["source_ids"].append(episode.source_id)
-        self.bookkeeping["split"][split_of(episode.source_id, self._test_fraction, self._split_seed)].append(index)
+        self.bookkeeping["split"][split_of(episode.source_id, self._test_fraction, self._split_seed)].append(
+            index
+        )
         _write_json_atomically(self.root / BOOKKEEPING_FILE, self.bookkeeping)
         self._done.add(episode.source_id)
         self.summary.written += 1
@@ -272,12 +279,19 @@ def write_waypoint_dataset(
     """Write ``episodes`` (any iterable, consumed lazily) into a dataset at ``root``; return a summary."""
     from tqdm.auto import tqdm
 
-    with WaypointDatasetWriter(root, repo_id, fps, features, resume=resume, strict=strict, **writer_kwargs) as writer:
-        bar = tqdm(episodes, total=total, desc=f"writing {Path(root).name}", unit="episode", disable=not progress)
+    with WaypointDatasetWriter(
+        root, repo_id, fps, features, resume=resume, strict=strict, **writer_kwargs
+    ) as writer:
+        bar = tqdm(
+            episodes, total=total, desc=f"writing {Path(root).name}", unit="episode", disable=not progress
+        )
         for episode in bar:
             writer.add_episode(episode)
-            bar.set_postfix(written=writer.summary.written, skipped=writer.summary.skipped_existing,
-                            failed=len(writer.summary.failed))
+            bar.set_postfix(
+                written=writer.summary.written,
+                skipped=writer.summary.skipped_existing,
+                failed=len(writer.summary.failed),
+            )
     return writer.summary
 
 

@@ -4,13 +4,27 @@ from .conditioning import blank_like, position_offset_tokens, split_frames
 from .dit import AffordanceDiT, build_adaptor
 from .embeddings import TimestepEmbedder, sincos_embedding_1d, sincos_embedding_nd
 from .geometry import Letterbox
-from .metrics import waypoint_mae_px
+from .metrics import WaypointErrors, waypoint_mae_px
 from .text import FrozenTextEncoder, TextConditioner, TextEmbeddingCache, packaged_minilm_path
 from .vision import ConvImageEncoder, FrozenModule, SiglipImageEncoder
 
 __all__ = [
-    "AffordanceDiT", "ConvImageEncoder", "FrozenModule", "FrozenTextEncoder", "Letterbox", "SiglipImageEncoder",
-    "TextConditioner", "TextEmbeddingCache", "TimestepEmbedder", "blank_like", "build_adaptor",
-    "packaged_minilm_path", "position_offset_tokens", "sincos_embedding_1d", "sincos_embedding_nd",
-    "split_frames", "waypoint_mae_px",
+    "AffordanceDiT",
+    "ConvImageEncoder",
+    "FrozenModule",
+    "FrozenTextEncoder",
+    "Letterbox",
+    "SiglipImageEncoder",
+    "TextConditioner",
+    "TextEmbeddingCache",
+    "TimestepEmbedder",
+    "WaypointErrors",
+    "blank_like",
+    "build_adaptor",
+    "packaged_minilm_path",
+    "position_offset_tokens",
+    "sincos_embedding_1d",
+    "sincos_embedding_nd",
+    "split_frames",
+    "waypoint_mae_px",
 ]

@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING
 
 from huggingface_hub import ModelCard, ModelCardData
 
+from .parameters import count_network_parameters
+
 if TYPE_CHECKING:
     from ..configuration_a0 import A0Config
 
@@ -38,8 +40,6 @@ def preset_name(config: A0Config) -> str:
 
 
 def _network_params(config: A0Config) -> str:
-    from .parameters import count_network_parameters
-
     count = count_network_parameters(config)
     return f"{count / 1e9:.2f}B" if count >= 1e9 else f"{count / 1e6:.1f}M"
 
@@ -89,7 +89,8 @@ def render_model_card(
         example_task = tasks[0] if tasks else example_task
     _, height, width = config.image_shape
     vision = (
-        f"trainable CNN ({config.image_size} x {config.image_size} input, channels {list(config.conv_channels)})"
+        f"trainable CNN ({config.image_size} x {config.image_size} input, channels "
+        f"{list(config.conv_channels)})"
         if config.vision_encoder == "conv"
         else f"`{config.vision_encoder_name_or_path}` (SigLIP, frozen)"
     )
@@ -120,7 +121,9 @@ def render_model_card(
         "repo_id": config.repo_id or "<hf_user>/<model>",
         "example_task": example_task,
     }
-    card = ModelCard.from_template(card_data, template_str=template_path().read_text(encoding="utf-8"), **context)
+    card = ModelCard.from_template(
+        card_data, template_str=template_path().read_text(encoding="utf-8"), **context
+    )
     if validate:  # asks the hub to check the YAML header, as LeRobot's own cards do
         card.validate()
     return card

@@ -5,7 +5,9 @@ from __future__ import annotations
 import torch
 
 
-def split_frames(images: torch.Tensor, is_pad: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+def split_frames(
+    images: torch.Tensor, is_pad: torch.Tensor | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Current and previous frame of a batch.
 
     ``images`` is (B, C, H, W) (a single frame: it is its own previous frame) or (B, F, C, H, W)
@@ -16,7 +18,9 @@ def split_frames(images: torch.Tensor, is_pad: torch.Tensor | None = None) -> tu
     if images.ndim == 4:
         return images, images
     if images.ndim != 5:
-        raise ValueError(f"Expected images of shape (B, C, H, W) or (B, F, C, H, W), got {tuple(images.shape)}.")
+        raise ValueError(
+            f"Expected images of shape (B, C, H, W) or (B, F, C, H, W), got {tuple(images.shape)}."
+        )
     current, previous = images[:, -1], images[:, 0]
     if is_pad is not None:
         padded = is_pad[:, 0].to(torch.bool).view(-1, 1, 1, 1)
@@ -33,7 +37,9 @@ def position_offset_tokens(current: torch.Tensor, previous: torch.Tensor | None)
     if previous is None:
         return current
     if previous.shape != current.shape:
-        raise ValueError(f"Current and previous tokens differ in shape: {tuple(current.shape)} vs {tuple(previous.shape)}.")
+        raise ValueError(
+            f"Current and previous tokens differ in shape: {tuple(current.shape)} vs {tuple(previous.shape)}."
+        )
     return torch.cat([current - previous, current], dim=1)
 
 

@@ -60,7 +60,9 @@ def predicted_clean_sample(
     raise ValueError(f"Unsupported prediction_type {prediction_type!r}.")
 
 
-def training_target(scheduler: DDPMScheduler, clean: torch.Tensor, noise: torch.Tensor, timesteps) -> torch.Tensor:
+def training_target(
+    scheduler: DDPMScheduler, clean: torch.Tensor, noise: torch.Tensor, timesteps
+) -> torch.Tensor:
     prediction_type = scheduler.config.prediction_type
     if prediction_type == "sample":
         return clean

@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 
 import torch
-import torch.nn.functional as F
+import torch.nn.functional as F  # noqa: N812  (the PyTorch idiom)
 from torch import nn
 
 from .embeddings import TimestepEmbedder, sincos_embedding_1d, sincos_embedding_nd
@@ -78,10 +78,14 @@ class DiTBlock(nn.Module):
         self.cross_attn = _Attention(hidden_size, num_heads, cross=True)
         self.norm3 = nn.RMSNorm(hidden_size, eps=1e-6)
         self.ffn = nn.Sequential(
-            nn.Linear(hidden_size, ffn_hidden_size), nn.GELU(approximate="tanh"), nn.Linear(ffn_hidden_size, hidden_size)
+            nn.Linear(hidden_size, ffn_hidden_size),
+            nn.GELU(approximate="tanh"),
+            nn.Linear(ffn_hidden_size, hidden_size),
         )
 
-    def forward(self, x: torch.Tensor, context: torch.Tensor, context_mask: torch.Tensor | None) -> torch.Tensor:
+    def forward(
+        self, x: torch.Tensor, context: torch.Tensor, context_mask: torch.Tensor | None
+    ) -> torch.Tensor:
         x = x + self.self_attn(self.norm1(x))
         x = x + self.cross_attn(self.norm2(x), context, context_mask)
         return x + self.ffn(self.norm3(x))
@@ -97,7 +101,9 @@ class WaypointDecoder(nn.Module):
         self.norm = nn.RMSNorm(hidden_size, eps=1e-6)
         if nonlinear:
             self.mlp = nn.Sequential(
-                nn.Linear(hidden_size, hidden_size), nn.GELU(approximate="tanh"), nn.Linear(hidden_size, out_dim)
+                nn.Linear(hidden_size, hidden_size),
+                nn.GELU(approximate="tanh"),
+                nn.Linear(hidden_size, out_dim),
             )
         else:
             self.mlp = nn.Sequential(nn.Linear(hidden_size, out_dim))
@@ -150,7 +156,9 @@ class AffordanceDiT(nn.Module):
         # Optional: the image encoder's own estimates of the waypoints (see ConvImageEncoder), each
         # added to its waypoint token (a single contact estimate to all of them), so the denoiser
         # starts from grounded locations.
-        self.pointer_adaptor = build_adaptor("mlp2x_gelu", point_dim, hidden_size) if pointer_conditioning else None
+        self.pointer_adaptor = (
+            build_adaptor("mlp2x_gelu", point_dim, hidden_size) if pointer_conditioning else None
+        )
         self.blocks = nn.ModuleList(DiTBlock(hidden_size, num_heads, ffn_hidden_size) for _ in range(depth))
         self.decoder = WaypointDecoder(hidden_size, point_dim, nonlinear=spatial_aggregation_layer)
         self._init_linear_layers()
@@ -187,13 +195,18 @@ class AffordanceDiT(nn.Module):
         [-1, 1] with K = 1 or T, required with ``pointer_conditioning``.
         """
         if (pointer is None) != (self.pointer_adaptor is None):
-            raise ValueError("pointer must be given exactly when the network was built with pointer_conditioning.")
+            raise ValueError(
+                "pointer must be given exactly when the network was built with pointer_conditioning."
+            )
         batch = noisy_waypoints.shape[0]
         if image_tokens.shape[1] != self.num_image_tokens:
             raise ValueError(
-                f"Expected {self.num_image_tokens} image tokens (grid {self.image_grid}), got {image_tokens.shape[1]}."
+                f"Expected {self.num_image_tokens} image tokens (grid {self.image_grid}), got "
+                f"{image_tokens.shape[1]}."
             )
-        timestep_token = self.timestep_embedder(timesteps.expand(batch) if timesteps.numel() == 1 else timesteps)
+        timestep_token = self.timestep_embedder(
+            timesteps.expand(batch) if timesteps.numel() == 1 else timesteps
+        )
         waypoint_tokens = self.waypoint_adaptor(noisy_waypoints)
         if pointer is not None:
             if pointer.ndim != 3 or pointer.shape[1] not in (1, self.num_waypoints):

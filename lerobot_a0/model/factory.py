@@ -35,15 +35,23 @@ def make_text_encoder(config: A0Config) -> FrozenTextEncoder:
     return load_text_encoder(config.text_encoder_name_or_path, config.text_max_length, config.encoder_dtype)
 
 
-def make_image_encoder(config: A0Config, text_dim: int | None = None) -> ConvImageEncoder | SiglipImageEncoder:
+def make_image_encoder(
+    config: A0Config, text_dim: int | None = None
+) -> ConvImageEncoder | SiglipImageEncoder:
     """``text_dim``: width of the pooled instruction embedding FiLM reads (``conv_text_film``)."""
     if config.vision_encoder == "conv":
-        return ConvImageEncoder(config.image_size, config.conv_channels, text_dim if config.conv_text_film else None,
-                                pointer_points=config.pointer_waypoints if config.contact_pointer else 0)
+        return ConvImageEncoder(
+            config.image_size,
+            config.conv_channels,
+            text_dim if config.conv_text_film else None,
+            pointer_points=config.pointer_waypoints if config.contact_pointer else 0,
+        )
     return load_siglip_encoder(config.vision_encoder_name_or_path, config.encoder_dtype)
 
 
-def make_network(config: A0Config, *, text_dim: int, image_dim: int, image_grid: tuple[int, int]) -> AffordanceDiT:
+def make_network(
+    config: A0Config, *, text_dim: int, image_dim: int, image_grid: tuple[int, int]
+) -> AffordanceDiT:
     frame_slots = 2 if config.use_position_offset_attention else 1
     return AffordanceDiT(
         num_waypoints=config.num_waypoints,

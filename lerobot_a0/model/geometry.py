@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-import torch.nn.functional as F
+import torch.nn.functional as F  # noqa: N812  (the PyTorch idiom)
 
 
 @dataclass(frozen=True)
@@ -27,7 +27,9 @@ class Letterbox:
 
     def __post_init__(self):
         if min(self.height, self.width, self.size) < 1:
-            raise ValueError(f"Letterbox needs positive sizes, got {self.height}x{self.width} -> {self.size}.")
+            raise ValueError(
+                f"Letterbox needs positive sizes, got {self.height}x{self.width} -> {self.size}."
+            )
 
     @property
     def resized_hw(self) -> tuple[int, int]:
@@ -44,7 +46,9 @@ class Letterbox:
         the original (W, H)."""
         resized_h, resized_w = self.resized_hw
         offset_x, offset_y = self.offset_xy
-        scale = torch.tensor([resized_w / self.width, resized_h / self.height], dtype=torch.float64, device=device)
+        scale = torch.tensor(
+            [resized_w / self.width, resized_h / self.height], dtype=torch.float64, device=device
+        )
         offset = torch.tensor([offset_x, offset_y], dtype=torch.float64, device=device)
         original_size = torch.tensor([self.width, self.height], dtype=torch.float64, device=device)
         return scale, 0.5 * scale - 0.5 + offset, original_size
@@ -52,7 +56,9 @@ class Letterbox:
     def images(self, images: torch.Tensor) -> torch.Tensor:
         """(..., C, H, W) float in [0, 1] -> (..., C, S, S)."""
         if tuple(images.shape[-2:]) != (self.height, self.width):
-            raise ValueError(f"Letterbox for {self.height}x{self.width} frames got {tuple(images.shape[-2:])}.")
+            raise ValueError(
+                f"Letterbox for {self.height}x{self.width} frames got {tuple(images.shape[-2:])}."
+            )
         leading = images.shape[:-3]
         flat = self.resize(images.reshape(-1, *images.shape[-3:]))
         resized_h, resized_w = self.resized_hw
@@ -67,7 +73,9 @@ class Letterbox:
         resized_h, resized_w = self.resized_hw
         if (resized_h, resized_w) == tuple(images.shape[-2:]):
             return images
-        return F.interpolate(images, size=(resized_h, resized_w), mode="bilinear", align_corners=False, antialias=True)
+        return F.interpolate(
+            images, size=(resized_h, resized_w), mode="bilinear", align_corners=False, antialias=True
+        )
 
     def to_square(self, points_uv: torch.Tensor) -> torch.Tensor:
         """Normalised (u, v) of the original frame -> normalised coordinates of the square input."""

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from .factory import make_network
-from .text import PACKAGED_MINILM, _MINILM_ALIASES
+from .text import _MINILM_ALIASES, PACKAGED_MINILM
 
 if TYPE_CHECKING:
     from ..configuration_a0 import A0Config
@@ -53,7 +53,10 @@ def count_network_parameters(config: A0Config) -> int:
     image_dim, grid = vision_token_shape(config)
     with torch.device("meta"):
         network = make_network(
-            config, text_dim=text_token_dim(config.text_encoder_name_or_path), image_dim=image_dim, image_grid=grid
+            config,
+            text_dim=text_token_dim(config.text_encoder_name_or_path),
+            image_dim=image_dim,
+            image_grid=grid,
         )
     return sum(parameter.numel() for parameter in network.parameters())
 

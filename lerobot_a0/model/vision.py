@@ -64,8 +64,13 @@ class ConvImageEncoder(nn.Module):
 
     frozen = False
 
-    def __init__(self, input_size: int, channels: tuple[int, ...] = (32, 64, 128), text_dim: int | None = None,
-                 pointer_points: int = 0):
+    def __init__(
+        self,
+        input_size: int,
+        channels: tuple[int, ...] = (32, 64, 128),
+        text_dim: int | None = None,
+        pointer_points: int = 0,
+    ):
         super().__init__()
         downsample = 2 ** len(channels)
         if input_size % downsample:
@@ -76,10 +81,12 @@ class ConvImageEncoder(nn.Module):
         self.stages = nn.ModuleList()
         in_channels = 3 + 2
         for out_channels in channels:
-            self.stages.append(nn.Sequential(
-                nn.Conv2d(in_channels, out_channels, 3, stride=2, padding=1),
-                nn.GroupNorm(max(1, out_channels // 16), out_channels),
-            ))
+            self.stages.append(
+                nn.Sequential(
+                    nn.Conv2d(in_channels, out_channels, 3, stride=2, padding=1),
+                    nn.GroupNorm(max(1, out_channels // 16), out_channels),
+                )
+            )
             in_channels = out_channels
         self.film = None
         if text_dim is not None:
@@ -90,7 +97,9 @@ class ConvImageEncoder(nn.Module):
         if pointer_points < 0:
             raise ValueError(f"pointer_points must be >= 0, got {pointer_points}.")
         if pointer_points and text_dim is None:
-            raise ValueError("The waypoint pointer reads text-modulated features: give text_dim with pointer_points > 0.")
+            raise ValueError(
+                "The waypoint pointer reads text-modulated features: give text_dim with pointer_points > 0."
+            )
         self.pointer_head = nn.Conv2d(channels[-1], pointer_points, 1) if pointer_points else None
         self.activation = nn.GELU()
         self.input_size = input_size
@@ -102,10 +111,10 @@ class ConvImageEncoder(nn.Module):
         # Cell centres of the last feature map in normalised square coordinates (x / S, pixel
         # centres at integers: cell i of g spans input pixels [i S/g, (i+1) S/g)).
         rows, cols = self.grid
-        centre_y = ((torch.arange(rows) + 0.5) * input_size / rows - 0.5) / input_size
-        centre_x = ((torch.arange(cols) + 0.5) * input_size / cols - 0.5) / input_size
-        cy, cx = torch.meshgrid(centre_y, centre_x, indexing="ij")
-        self.register_buffer("cell_centres", torch.stack([cx, cy], dim=-1).reshape(-1, 2), persistent=False)
+        center_y = ((torch.arange(rows) + 0.5) * input_size / rows - 0.5) / input_size
+        center_x = ((torch.arange(cols) + 0.5) * input_size / cols - 0.5) / input_size
+        cy, cx = torch.meshgrid(center_y, center_x, indexing="ij")
+        self.register_buffer("cell_centers", torch.stack([cx, cy], dim=-1).reshape(-1, 2), persistent=False)
 
     @property
     def has_pointer(self) -> bool:
@@ -119,11 +128,15 @@ class ConvImageEncoder(nn.Module):
         """``images`` (N, 3, S, S) in [0, 1]; ``text`` (N, text_dim), required with FiLM."""
         return self.encode(images, text)[0]
 
-    def encode(self, images: torch.Tensor, text: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def encode(
+        self, images: torch.Tensor, text: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Tokens (N, rows * cols, C) and, with a pointer, the waypoint estimates (N, K, 2) in
         [0, 1] of the square input (else None)."""
         if self.film is not None and text is None:
-            raise ValueError("This ConvImageEncoder is text-conditioned (FiLM): pass the pooled instruction embedding.")
+            raise ValueError(
+                "This ConvImageEncoder is text-conditioned (FiLM): pass the pooled instruction embedding."
+            )
         coordinates = self.coordinates.to(images.dtype).expand(len(images), -1, -1, -1)
         features = torch.cat([images * 2.0 - 1.0, coordinates], dim=1)
         for index, stage in enumerate(self.stages):
@@ -135,7 +148,7 @@ class ConvImageEncoder(nn.Module):
         pointer = None
         if self.pointer_head is not None:
             weights = self.pointer_head(features).flatten(2).softmax(dim=-1)  # (N, K, rows * cols)
-            pointer = weights @ self.cell_centres.to(weights.dtype)  # (N, K, 2)
+            pointer = weights @ self.cell_centers.to(weights.dtype)  # (N, K, 2)
         return features.flatten(2).transpose(1, 2), pointer  # (N, rows * cols, C)
 
 
@@ -153,7 +166,8 @@ class SiglipImageEncoder:
         except OSError as err:
             raise OSError(
                 f"Could not load the SigLIP vision encoder {name_or_path!r}: {err}. Pass a local folder "
-                "(saved with save_pretrained) as vision_encoder_name_or_path, or download the model while online."
+                "(saved with save_pretrained) as vision_encoder_name_or_path, or download the model while "
+                "online."
             ) from err
         self._model = FrozenModule(model)
         vision_config = model.config
@@ -161,7 +175,7 @@ class SiglipImageEncoder:
         side = self.input_size // int(vision_config.patch_size)
         self.grid = (side, side)
         self.token_dim = int(vision_config.hidden_size)
-        self.mean, self.std = _normalisation_of(name_or_path)
+        self.mean, self.std = _normalization_of(name_or_path)
 
     @classmethod
     def from_model(cls, model: nn.Module, mean=(0.5, 0.5, 0.5), std=(0.5, 0.5, 0.5)) -> SiglipImageEncoder:
@@ -185,7 +199,7 @@ class SiglipImageEncoder:
         return model(pixel_values=pixels).last_hidden_state.float()
 
 
-def _normalisation_of(name_or_path: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def _normalization_of(name_or_path: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Pixel mean/std from the model's image processor config; SigLIP's (0.5, 0.5) if it has none."""
     try:
         from transformers import AutoImageProcessor

@@ -10,6 +10,7 @@ returns joint actions through the same interface. Planners are chosen by name fr
 
 from __future__ import annotations
 
+import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 
@@ -28,7 +29,7 @@ class Planner(ABC):
         """Map waypoints (B, T, 2), normalised (u, v) of the original image, and the observation
         batch they were predicted from, to actions (B, n_steps, action_dim)."""
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027  (an optional hook: planners without state keep the no-op)
         """Forget per-episode state (called by `A0Policy.reset`)."""
 
     def action_dim(self, num_waypoints: int) -> int | None:
@@ -52,8 +53,6 @@ def available_planners() -> list[str]:
 
 def make_planner(name: str, **kwargs) -> Planner:
     if name not in _PLANNERS and name in _LAZY_PLANNERS:
-        import importlib
-
         importlib.import_module(_LAZY_PLANNERS[name])
     if name not in _PLANNERS:
         raise ValueError(f"Unknown planner {name!r}; available: {available_planners()}.")

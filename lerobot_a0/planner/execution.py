@@ -22,8 +22,19 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from lerobot_a0.camera import uv_to_pixels
+from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE
+
 from .base import Planner, register_planner
-from .geometry import DepthLookupError, as_extrinsics, as_intrinsics, depth_at, lift_pixels, pixel_rays, point_cloud, ray_at_height, uv_to_pixels
+from .geometry import (
+    DepthLookupError,
+    as_extrinsics,
+    as_intrinsics,
+    lift_pixels,
+    pixel_rays,
+    point_cloud,
+    ray_at_height,
+)
 from .grasp import GraspCandidate, NoGraspFoundError, rank_grasps, sample_grasps
 from .heights import HeightChooser, HeightLevel, HeightQuery, make_height_chooser, resolve_heights
 from .ik import PathFollowingError
@@ -32,10 +43,6 @@ from .trajectory import Keyframe, sample_path
 
 logger = logging.getLogger(__name__)
 
-DEPTH_KEY = "observation.depth"
-INTRINSICS_KEY = "observation.camera_intrinsics"
-EXTRINSICS_KEY = "observation.camera_extrinsics"
-STATE_KEY = "observation.state"
 DEFAULT_FPS = 10  # the a0_tabletop env's default control rate
 
 _PRESS_WORDS = re.compile(r"\b(press|push|button|poke|tap)\w*", re.IGNORECASE)
@@ -63,7 +70,9 @@ class MotionSettings:
     release_time: float = 0.5
     min_waypoint_spacing: float = 0.005  # padded (repeated) waypoints closer than this are merged
     transfer_distance: float = 0.03  # a tool set down farther than this from where it was is carried over
-    press_radius: float = 0.015  # post-contact waypoints of a press within this of the contact: press in place
+    press_radius: float = (
+        0.015  # post-contact waypoints of a press within this of the contact: press in place
+    )
 
 
 @dataclass
@@ -81,9 +90,13 @@ class ExecutionPlan:
     rejected: list[str] = field(default_factory=list)  # grasp candidates the IK refused, and why
 
     def waypoint_steps(self) -> list[int]:
-        """Index of the action that completes each waypoint keyframe (post-contact waypoints, or the press)."""
-        return [int(np.nonzero(self.step_keyframe == i)[0][-1]) for i, key in enumerate(self.keyframes)
-                if key.waypoint and (self.step_keyframe == i).any()]
+        """Index of the action that completes each waypoint keyframe (post-contact waypoints, or the
+        press)."""
+        return [
+            int(np.nonzero(self.step_keyframe == i)[0][-1])
+            for i, key in enumerate(self.keyframes)
+            if key.waypoint and (self.step_keyframe == i).any()
+        ]
 
     def keyframe_step(self, name: str) -> int:
         """Index of the last action that belongs to the keyframe ``name``."""
@@ -104,7 +117,7 @@ def _depth_map(value) -> np.ndarray:
     if depth.ndim == 3 and 1 in (depth.shape[0], depth.shape[-1]):
         depth = depth.reshape(depth.shape[1:] if depth.shape[0] == 1 else depth.shape[:2])
     if depth.ndim != 2:
-        raise ValueError(f"{DEPTH_KEY} must be one (H, W) depth map per batch element, got shape {depth.shape}.")
+        raise ValueError(f"{DEPTH} must be one (H, W) depth map per batch element, got shape {depth.shape}.")
     return depth
 
 
@@ -131,7 +144,7 @@ class ActionExecutionPlanner(Planner):
         max_grasp_attempts: how many of the best-ranked grasps to try before giving up.
         motion: a `MotionSettings` or a dict of its fields.
         robot_source: the robot's model, as the env's ``robot_source`` ("auto", "builtin",
-            "menagerie"; see `lerobot_a0.sim.robots.menagerie`).
+            "menagerie"; see `lerobot_a0.robots.menagerie`).
     """
 
     def __init__(
@@ -170,12 +183,12 @@ class ActionExecutionPlanner(Planner):
 
     # ------------------------------------------------------------------ the Planner seam
     def plan(self, waypoints: torch.Tensor, observation: dict) -> torch.Tensor:
-        missing = [k for k in (DEPTH_KEY, INTRINSICS_KEY, EXTRINSICS_KEY, STATE_KEY) if k not in observation]
+        missing = [k for k in (DEPTH, CAMERA_INTRINSICS, CAMERA_EXTRINSICS, STATE) if k not in observation]
         if missing:
             raise KeyError(
-                f"the action_execution planner needs {missing} in the observation batch. With the a0_tabletop "
-                "env they come from its depth, camera_intrinsics, camera_extrinsics and agent_pos observations; "
-                "keep them in the policy's input (identity-normalised for state)."
+                f"the action_execution planner needs {missing} in the observation batch. With the "
+                "a0_tabletop env they come from its depth, camera_intrinsics, camera_extrinsics and "
+                "agent_pos observations; keep them in the policy's input (identity-normalised for state)."
             )
         batch = _to_numpy(waypoints)
         if batch.ndim != 3 or batch.shape[-1] != 2:
@@ -184,11 +197,15 @@ class ActionExecutionPlanner(Planner):
         tasks = [tasks] * len(batch) if isinstance(tasks, str) else list(tasks or [""] * len(batch))
         chunks, self.last_plans, self.last_failures = [], [], []
         for b in range(len(batch)):
-            state = _to_numpy(observation[STATE_KEY][b])
+            state = _to_numpy(observation[STATE][b])
             try:
                 plan = self.plan_episode(
-                    batch[b], _depth_map(observation[DEPTH_KEY][b]), _to_numpy(observation[INTRINSICS_KEY][b]),
-                    _to_numpy(observation[EXTRINSICS_KEY][b]), state, tasks[b] if b < len(tasks) else "",
+                    batch[b],
+                    _depth_map(observation[DEPTH][b]),
+                    _to_numpy(observation[CAMERA_INTRINSICS][b]),
+                    _to_numpy(observation[CAMERA_EXTRINSICS][b]),
+                    state,
+                    tasks[b] if b < len(tasks) else "",
                 )
             except PlanningError as err:
                 if self.on_failure == "raise":
@@ -209,7 +226,11 @@ class ActionExecutionPlanner(Planner):
     def hold_actions(self, state: np.ndarray, seconds: float = 1.0) -> np.ndarray:
         """Actions that keep the arm where ``state`` says it is (gripper as it is)."""
         joints = np.asarray(state[: len(self.robot.spec.arm_joints)], dtype=np.float64)
-        closed = 1.0 - float(np.clip(state[len(joints)] / self.robot.spec.max_opening, 0.0, 1.0)) if len(state) > len(joints) else 0.0
+        closed = (
+            1.0 - float(np.clip(state[len(joints)] / self.robot.spec.max_opening, 0.0, 1.0))
+            if len(state) > len(joints)
+            else 0.0
+        )
         action = np.concatenate([joints, [self.robot.gripper_command(closed)]])
         return np.repeat(action[None], max(int(round(seconds * self.fps)), 1), axis=0)
 
@@ -236,33 +257,46 @@ class ActionExecutionPlanner(Planner):
         if not np.isfinite(waypoints_uv).all():
             raise PlanningError(f"waypoints contain NaN or inf: {waypoints_uv.tolist()}.")
         depth = np.asarray(depth, dtype=np.float64)
-        K, T_cw = as_intrinsics(intrinsics), as_extrinsics(extrinsics)
+        intrinsics, camera_to_world = as_intrinsics(intrinsics), as_extrinsics(extrinsics)
         n_joints = len(self.robot.spec.arm_joints)
         state = np.asarray(state, dtype=np.float64)
         if state.shape[0] < n_joints:
-            raise ValueError(f"observation.state must hold the {n_joints} arm joint angles first, got shape {state.shape}.")
+            raise ValueError(
+                f"{STATE} must hold the {n_joints} arm joint angles first, got shape {state.shape}."
+            )
         start_q = state[:n_joints]
         height, width = depth.shape
         # The contract's (u, v) in [0, 1] span the image's outer edges; keep pixels on the image.
         pixels = np.clip(uv_to_pixels(waypoints_uv, width, height), 0.0, [width - 1, height - 1])
         try:
-            contact = lift_pixels(pixels[:1], depth, K, T_cw)[0]
+            contact = lift_pixels(pixels[:1], depth, intrinsics, camera_to_world)[0]
         except DepthLookupError as err:
-            raise PlanningError(f"waypoint 0 (the contact point, uv {waypoints_uv[0].round(4).tolist()}): {err}") from err
-        cloud = self._neighbourhood(depth, K, T_cw, pixels[0], contact)
+            raise PlanningError(
+                f"waypoint 0 (the contact point, uv {waypoints_uv[0].round(4).tolist()}): {err}"
+            ) from err
+        cloud = self._neighbourhood(depth, intrinsics, camera_to_world, pixels[0], contact)
         support = float(np.percentile(cloud[:, 2], 5)) if len(cloud) else float(contact[2])
         kind = interaction or self.interaction_for(instruction)
 
-        origin, directions = pixel_rays(pixels[1:], K, T_cw) if len(pixels) > 1 else (T_cw[:3, 3], np.zeros((0, 3)))
+        origin, directions = (
+            pixel_rays(pixels[1:], intrinsics, camera_to_world)
+            if len(pixels) > 1
+            else (camera_to_world[:3, 3], np.zeros((0, 3)))
+        )
         surfaces = []
         for pixel, direction in zip(pixels[1:], directions, strict=True):
             try:
-                surfaces.append(lift_pixels(pixel[None], depth, K, T_cw)[0])
+                surfaces.append(lift_pixels(pixel[None], depth, intrinsics, camera_to_world)[0])
             except DepthLookupError:  # no depth there: assume the contact's support surface continues
                 point = ray_at_height(origin, direction, support)
                 surfaces.append(point if point is not None else np.array([*contact[:2], support]))
-        query = HeightQuery(instruction=instruction or "", interaction=kind, contact=contact,
-                            support_height=support, surface_points=np.array(surfaces).reshape(-1, 3))
+        query = HeightQuery(
+            instruction=instruction or "",
+            interaction=kind,
+            contact=contact,
+            support_height=support,
+            surface_points=np.array(surfaces).reshape(-1, 3),
+        )
         levels = list(self.height_chooser.choose(query))
         path = resolve_heights(levels, origin, directions, query, clearance=self.motion.clearance)
         path, levels = self._merge_repeats(contact, path, levels)
@@ -273,32 +307,41 @@ class ActionExecutionPlanner(Planner):
             keyframes = self._press_keyframes(contact, path, start_pose[:3, :3])
             return self._finish(kind, contact, path, levels, keyframes, start_q, start_pose, dt, None, [])
 
-        candidates = sample_grasps(cloud, contact, T_cw[:3, 3], self.robot.gripper)
+        candidates = sample_grasps(cloud, contact, camera_to_world[:3, 3], self.robot.gripper)
         ranked = rank_grasps(candidates, contact, start_pose[:3, :3])
         if not ranked:
-            raise PlanningError(str(NoGraspFoundError(
-                f"no feasible grasp around the contact point {np.round(contact, 3).tolist()} (uv "
-                f"{waypoints_uv[0].round(4).tolist()}): nothing there fits between the open jaws with room for the "
-                "fingers. Check that the contact waypoint lies on the object to grasp, or use interaction='press'."
-            )))
+            raise PlanningError(
+                str(
+                    NoGraspFoundError(
+                        f"no feasible grasp around the contact point {np.round(contact, 3).tolist()} (uv "
+                        f"{waypoints_uv[0].round(4).tolist()}): nothing there fits between the open jaws "
+                        "with room for the fingers. Check that the contact waypoint lies on the object to "
+                        "grasp, or use interaction='press'."
+                    )
+                )
+            )
         rejected = []
         for grasp in ranked[: self.max_grasp_attempts]:
             keyframes = self._grasp_keyframes(grasp, contact, path, levels)
             try:
-                return self._finish(kind, contact, path, levels, keyframes, start_q, start_pose, dt, grasp, rejected)
+                return self._finish(
+                    kind, contact, path, levels, keyframes, start_q, start_pose, dt, grasp, rejected
+                )
             except PlanningError as err:
                 rejected.append(str(err))
         raise PlanningError(
-            f"none of the {min(len(ranked), self.max_grasp_attempts)} best grasps of {len(ranked)} candidates can be "
-            f"executed by {self.robot_name}; first reason: {rejected[0]}"
+            f"none of the {min(len(ranked), self.max_grasp_attempts)} best grasps of {len(ranked)} "
+            f"candidates can be executed by {self.robot_name}; first reason: {rejected[0]}"
         )
 
     # ------------------------------------------------------------------ pieces
-    def _neighbourhood(self, depth, K, T_cw, pixel, contact, radius: float = 0.10) -> np.ndarray:
+    def _neighbourhood(
+        self, depth, intrinsics, camera_to_world, pixel, contact, radius: float = 0.10
+    ) -> np.ndarray:
         """World points of the depth map within ``radius`` of the contact point."""
-        distance = np.linalg.norm(T_cw[:3, 3] - contact)
-        radius_px = int(np.ceil(radius * K[0, 0] / max(distance, 1e-3))) + 1
-        points, _ = point_cloud(depth, K, T_cw, centre=pixel, radius_px=radius_px)
+        distance = np.linalg.norm(camera_to_world[:3, 3] - contact)
+        radius_px = int(np.ceil(radius * intrinsics[0, 0] / max(distance, 1e-3))) + 1
+        points, _ = point_cloud(depth, intrinsics, camera_to_world, center=pixel, radius_px=radius_px)
         return points[np.linalg.norm(points - contact, axis=1) < radius]
 
     def _merge_repeats(self, contact, path, levels):
@@ -312,52 +355,98 @@ class ActionExecutionPlanner(Planner):
 
     def _grasp_keyframes(self, grasp: GraspCandidate, contact, path, levels) -> list[Keyframe]:
         m = self.motion
-        R, approach = grasp.rotation, grasp.approach
+        rotation, approach = grasp.rotation, grasp.approach
         offset = grasp.position - contact  # the object moves rigidly with the TCP once held
         keys = [
-            Keyframe("pre-grasp", grasp.position - approach * m.approach_distance, R, 0.0, m.free_speed),
-            Keyframe("grasp", grasp.position, R, 0.0, m.approach_speed, dwell=m.settle_time),
-            Keyframe("close", grasp.position, R, 1.0, m.approach_speed, dwell=m.close_time),
+            Keyframe(
+                "pre-grasp", grasp.position - approach * m.approach_distance, rotation, 0.0, m.free_speed
+            ),
+            Keyframe("grasp", grasp.position, rotation, 0.0, m.approach_speed, dwell=m.settle_time),
+            Keyframe("close", grasp.position, rotation, 1.0, m.approach_speed, dwell=m.close_time),
         ]
         up = np.array([0.0, 0.0, 1.0])
         if levels and levels[0] is HeightLevel.ABOVE_TARGET:
-            keys.append(Keyframe("lift", grasp.position + up * max(m.lift_height, path[0][2] - contact[2]), R, 1.0,
-                                 m.carry_speed))
-        elif levels and levels[0] is HeightLevel.AT_TARGET_LEVEL and np.linalg.norm((path[0] - contact)[:2]) > m.transfer_distance:
+            keys.append(
+                Keyframe(
+                    "lift",
+                    grasp.position + up * max(m.lift_height, path[0][2] - contact[2]),
+                    rotation,
+                    1.0,
+                    m.carry_speed,
+                )
+            )
+        elif (
+            levels
+            and levels[0] is HeightLevel.AT_TARGET_LEVEL
+            and np.linalg.norm((path[0] - contact)[:2]) > m.transfer_distance
+        ):
             # The tool starts elsewhere (e.g. an eraser beside the board): carry it over, then lower it.
             height = max(contact[2], path[0][2]) + m.lift_height
-            keys.append(Keyframe("lift", grasp.position + up * (height - contact[2]), R, 1.0, m.carry_speed))
-            keys.append(Keyframe("carry", np.array([*(path[0] + offset)[:2], height + offset[2]]), R, 1.0, m.carry_speed))
+            keys.append(
+                Keyframe("lift", grasp.position + up * (height - contact[2]), rotation, 1.0, m.carry_speed)
+            )
+            keys.append(
+                Keyframe(
+                    "carry",
+                    np.array([*(path[0] + offset)[:2], height + offset[2]]),
+                    rotation,
+                    1.0,
+                    m.carry_speed,
+                )
+            )
         for index, (point, level) in enumerate(zip(path, levels, strict=True), start=1):
             target = point + offset
             if level is HeightLevel.AT_TARGET_LEVEL and _holds_tool_on_surface(levels):
                 target = target - np.array([0.0, 0.0, m.surface_press])
-            keys.append(Keyframe(f"waypoint {index} ({level.value})", target, R, 1.0, m.carry_speed, waypoint=True))
+            keys.append(
+                Keyframe(
+                    f"waypoint {index} ({level.value})", target, rotation, 1.0, m.carry_speed, waypoint=True
+                )
+            )
         last = keys[-1].position
-        keys.append(Keyframe("release", last, R, 0.0, m.carry_speed, dwell=m.release_time))
-        keys.append(Keyframe("retreat", last - approach * m.retreat_distance, R, 0.0, m.free_speed))
+        keys.append(Keyframe("release", last, rotation, 0.0, m.carry_speed, dwell=m.release_time))
+        keys.append(Keyframe("retreat", last - approach * m.retreat_distance, rotation, 0.0, m.free_speed))
         return keys
 
     def _press_keyframes(self, contact, path, reference_rotation) -> list[Keyframe]:
         m = self.motion
-        R = _top_down_rotation(reference_rotation)
-        down = R[:, 2]
+        rotation = _top_down_rotation(reference_rotation)
+        down = rotation[:, 2]
         touch = contact - down * self.robot.tip_extension  # closed fingertips on the contact point
         keys = [
-            Keyframe("pre-press", touch - down * m.approach_distance, R, 1.0, m.free_speed),
-            Keyframe("touch", touch, R, 1.0, m.approach_speed),
-            Keyframe("press", touch + down * m.press_depth, R, 1.0, m.approach_speed / 2, dwell=m.settle_time,
-                     waypoint=True),
+            Keyframe("pre-press", touch - down * m.approach_distance, rotation, 1.0, m.free_speed),
+            Keyframe("touch", touch, rotation, 1.0, m.approach_speed),
+            Keyframe(
+                "press",
+                touch + down * m.press_depth,
+                rotation,
+                1.0,
+                m.approach_speed / 2,
+                dwell=m.settle_time,
+                waypoint=True,
+            ),
         ]
         if len(path) and np.max(np.linalg.norm(path - contact, axis=1)) < m.press_radius:
             path = path[:0]  # the path is the press stroke itself, not a push
         for index, point in enumerate(path, start=1):  # a push: slide the closed fingers along the path
-            keys.append(Keyframe(f"waypoint {index} (push)", point - down * self.robot.tip_extension + down * m.press_depth,
-                                 R, 1.0, m.carry_speed, waypoint=True))
-        keys.append(Keyframe("retreat", keys[-1].position - down * m.retreat_distance, R, 1.0, m.free_speed))
+            keys.append(
+                Keyframe(
+                    f"waypoint {index} (push)",
+                    point - down * self.robot.tip_extension + down * m.press_depth,
+                    rotation,
+                    1.0,
+                    m.carry_speed,
+                    waypoint=True,
+                )
+            )
+        keys.append(
+            Keyframe("retreat", keys[-1].position - down * m.retreat_distance, rotation, 1.0, m.free_speed)
+        )
         return keys
 
-    def _finish(self, kind, contact, path, levels, keyframes, start_q, start_pose, dt, grasp, rejected) -> ExecutionPlan:
+    def _finish(
+        self, kind, contact, path, levels, keyframes, start_q, start_pose, dt, grasp, rejected
+    ) -> ExecutionPlan:
         sampled = sample_path(start_pose[:3, 3], start_pose[:3, :3], keyframes, dt)
         poses = np.tile(np.eye(4), (len(sampled.positions), 1, 1))
         poses[:, :3, :3] = sampled.rotations
@@ -370,13 +459,23 @@ class ActionExecutionPlanner(Planner):
             if failed is keyframes[-1] and failed.name == "retreat" and len(keyframes) > 1:
                 # Backing off is a courtesy: at the edge of the workspace the plan ends where it released.
                 logger.info("action_execution: %s; ending the plan without the retreat", err)
-                return self._finish(kind, contact, path, levels, keyframes[:-1], start_q, start_pose, dt, grasp, rejected)
+                return self._finish(
+                    kind, contact, path, levels, keyframes[:-1], start_q, start_pose, dt, grasp, rejected
+                )
             raise PlanningError(str(err)) from err
         gripper = np.array([self.robot.gripper_command(sampled.gripper[i]) for i in owner])
         actions = np.concatenate([joints, gripper[:, None]], axis=1).astype(np.float32)
-        return ExecutionPlan(actions=actions, interaction=kind, contact=contact, waypoints_3d=path, levels=levels,
-                             keyframes=keyframes, step_keyframe=sampled.keyframe_index[owner], grasp=grasp,
-                             rejected=list(rejected))
+        return ExecutionPlan(
+            actions=actions,
+            interaction=kind,
+            contact=contact,
+            waypoints_3d=path,
+            levels=levels,
+            keyframes=keyframes,
+            step_keyframe=sampled.keyframe_index[owner],
+            grasp=grasp,
+            rejected=list(rejected),
+        )
 
 
 def _holds_tool_on_surface(levels) -> bool:

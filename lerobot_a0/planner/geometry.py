@@ -6,13 +6,17 @@ of point x. Cameras follow the OpenCV convention (x right, y down, z along the o
 depth is the metric distance along the optical axis (MuJoCo's depth buffer, a RealSense's
 aligned depth). ``extrinsics`` are 4x4 camera-to-world.
 
-The paper's lifting, X = D(x) K^-1 x~, is `deproject`; `pixel_rays` gives the same ray without
-a depth so that a waypoint can be placed at a chosen height along it (see `heights`).
+The paper's lifting, X = D(x) K^-1 x~, is `lerobot_a0.camera.deproject` at a depth read robustly
+off the depth map (`lift_pixels`); `pixel_rays` gives the same ray without a depth so that a
+waypoint can be placed at a chosen height along it (see `heights`). Calibration arriving with an
+observation is checked here (`as_intrinsics`, `as_extrinsics`) before any of it is used.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from lerobot_a0 import camera
 
 
 class DepthLookupError(ValueError):
@@ -21,41 +25,36 @@ class DepthLookupError(ValueError):
 
 def as_intrinsics(intrinsics) -> np.ndarray:
     """(9,) row-major or (3, 3) -> (3, 3) float64, checked."""
-    K = np.asarray(intrinsics, dtype=np.float64)
-    if K.shape == (9,):
-        K = K.reshape(3, 3)
-    if K.shape != (3, 3):
-        raise ValueError(f"camera intrinsics must be a 3x3 matrix or its 9 row-major values, got shape {K.shape}.")
-    if not np.isfinite(K).all() or K[0, 0] <= 0 or K[1, 1] <= 0 or not np.allclose(K[2], [0, 0, 1]):
+    matrix = np.asarray(intrinsics, dtype=np.float64)
+    if matrix.shape == (9,):
+        matrix = matrix.reshape(3, 3)
+    if matrix.shape != (3, 3):
         raise ValueError(
-            f"camera intrinsics {K.tolist()} are not a pinhole matrix [[fx,0,cx],[0,fy,cy],[0,0,1]] with fx, fy > 0."
+            f"camera intrinsics must be a 3x3 matrix or its 9 row-major values, got shape {matrix.shape}."
         )
-    return K
+    if not camera.is_pinhole(matrix):
+        raise ValueError(
+            f"camera intrinsics {matrix.tolist()} are not a pinhole matrix [[fx,0,cx],[0,fy,cy],[0,0,1]] "
+            "with fx, fy > 0."
+        )
+    return matrix
 
 
 def as_extrinsics(extrinsics) -> np.ndarray:
     """(16,) row-major or (4, 4) camera-to-world -> (4, 4) float64, checked."""
-    T = np.asarray(extrinsics, dtype=np.float64)
-    if T.shape == (16,):
-        T = T.reshape(4, 4)
-    if T.shape != (4, 4):
-        raise ValueError(f"camera extrinsics must be a 4x4 matrix or its 16 row-major values, got shape {T.shape}.")
-    R = T[:3, :3]
-    if not np.isfinite(T).all() or not np.allclose(T[3], [0, 0, 0, 1]) or not np.allclose(R @ R.T, np.eye(3), atol=1e-4):
+    matrix = np.asarray(extrinsics, dtype=np.float64)
+    if matrix.shape == (16,):
+        matrix = matrix.reshape(4, 4)
+    if matrix.shape != (4, 4):
         raise ValueError(
-            f"camera extrinsics {T.tolist()} are not a rigid camera-to-world transform [[R, t], [0, 0, 0, 1]]."
+            f"camera extrinsics must be a 4x4 matrix or its 16 row-major values, got shape {matrix.shape}."
         )
-    return T
-
-
-def uv_to_pixels(uv: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Normalised (u, v) -> pixel coordinates (x, y) = (u W, v H), float."""
-    uv = np.asarray(uv, dtype=np.float64)
-    return uv * np.array([width, height], dtype=np.float64)
-
-
-def pixels_to_uv(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
-    return np.asarray(pixels, dtype=np.float64) / np.array([width, height], dtype=np.float64)
+    if not camera.is_rigid(matrix):
+        raise ValueError(
+            f"camera extrinsics {matrix.tolist()} are not a rigid camera-to-world transform [[R, t], [0, 0, "
+            "0, 1]]."
+        )
+    return matrix
 
 
 MAX_DEPTH = 10.0  # m: farther readings are the far plane or sensor noise, not a surface to act on
@@ -77,8 +76,8 @@ def depth_at(depth: np.ndarray, pixel, *, max_radius: int = 4, edge_jump: float 
     x, y = float(pixel[0]), float(pixel[1])
     if not (-0.5 <= x < width - 0.5 + 1e-9 and -0.5 <= y < height - 0.5 + 1e-9):
         raise DepthLookupError(
-            f"pixel ({x:.1f}, {y:.1f}) is outside the {width}x{height} depth image; waypoints must be normalised "
-            "(u, v) in [0, 1] of the image the depth map is aligned with."
+            f"pixel ({x:.1f}, {y:.1f}) is outside the {width}x{height} depth image; waypoints must be "
+            "normalised (u, v) in [0, 1] of the image the depth map is aligned with."
         )
     x0, y0 = int(np.floor(x)), int(np.floor(y))
     x0c, y0c = min(max(x0, 0), width - 1), min(max(y0, 0), height - 1)
@@ -98,37 +97,26 @@ def depth_at(depth: np.ndarray, pixel, *, max_radius: int = 4, edge_jump: float 
         if valid.size:
             return float(np.median(valid))
     raise DepthLookupError(
-        f"no valid depth within {max_radius} px of pixel ({x:.1f}, {y:.1f}) (depth is zero, NaN, inf or beyond {MAX_DEPTH:g} m there): "
-        "the waypoint points at a hole in the depth map. Check that the depth image is aligned with the RGB "
-        "image and in metres, or move the waypoint onto a visible surface."
+        f"no valid depth within {max_radius} px of pixel ({x:.1f}, {y:.1f}) (depth is zero, NaN, inf or "
+        f"beyond {MAX_DEPTH:g} m there): the waypoint points at a hole in the depth map. Check that the "
+        "depth image is aligned with the RGB image and in metres, or move the waypoint onto a visible "
+        "surface."
     )
-
-
-def deproject(pixels: np.ndarray, depths: np.ndarray, intrinsics) -> np.ndarray:
-    """X = D(x) K^-1 [x, y, 1]: pixels (N, 2) with depths (N,) -> camera-frame points (N, 3)."""
-    K = as_intrinsics(intrinsics)
-    pixels = np.atleast_2d(np.asarray(pixels, dtype=np.float64))
-    homogeneous = np.concatenate([pixels, np.ones((len(pixels), 1))], axis=1)
-    return (homogeneous @ np.linalg.inv(K).T) * np.asarray(depths, dtype=np.float64).reshape(-1, 1)
-
-
-def transform_points(transform: np.ndarray, points: np.ndarray) -> np.ndarray:
-    points = np.asarray(points, dtype=np.float64)
-    return points @ transform[:3, :3].T + transform[:3, 3]
 
 
 def lift_pixels(pixels: np.ndarray, depth: np.ndarray, intrinsics, extrinsics) -> np.ndarray:
     """World points (N, 3) seen at pixels (N, 2) of a depth map (robust look-up, see `depth_at`)."""
     pixels = np.atleast_2d(np.asarray(pixels, dtype=np.float64))
     depths = np.array([depth_at(depth, p) for p in pixels])
-    return transform_points(as_extrinsics(extrinsics), deproject(pixels, depths, intrinsics))
+    return camera.deproject(pixels, depths, as_intrinsics(intrinsics), as_extrinsics(extrinsics))
 
 
 def pixel_rays(pixels: np.ndarray, intrinsics, extrinsics) -> tuple[np.ndarray, np.ndarray]:
     """World rays through pixels: the camera centre (3,) and unit directions (N, 3)."""
-    T = as_extrinsics(extrinsics)
-    directions = deproject(pixels, np.ones(len(np.atleast_2d(pixels))), intrinsics) @ T[:3, :3].T
-    return T[:3, 3].copy(), directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    camera_to_world = as_extrinsics(extrinsics)
+    in_camera = camera.deproject(pixels, np.ones(len(np.atleast_2d(pixels))), as_intrinsics(intrinsics))
+    directions = in_camera @ camera_to_world[:3, :3].T
+    return camera_to_world[:3, 3].copy(), directions / np.linalg.norm(directions, axis=1, keepdims=True)
 
 
 def ray_at_height(origin: np.ndarray, direction: np.ndarray, z: float) -> np.ndarray | None:
@@ -140,27 +128,28 @@ def ray_at_height(origin: np.ndarray, direction: np.ndarray, z: float) -> np.nda
 
 
 def project(points_world: np.ndarray, intrinsics, extrinsics) -> np.ndarray:
-    """World points (N, 3) -> pixel coordinates (N, 2) (the inverse of `lift_pixels`)."""
-    K, T = as_intrinsics(intrinsics), as_extrinsics(extrinsics)
-    camera = transform_points(np.linalg.inv(T), np.atleast_2d(points_world))
-    if (camera[:, 2] <= 0).any():
+    """World points (N, 3) -> pixel coordinates (N, 2) (the inverse of `lift_pixels`); points behind
+    the camera are an error here, as they have no pixel to act on."""
+    pixels, depth = camera.project(points_world, as_intrinsics(intrinsics), as_extrinsics(extrinsics))
+    if (depth <= 0).any():
         raise ValueError("some points are behind the camera and have no pixel.")
-    pixels = camera @ K.T
-    return pixels[:, :2] / pixels[:, 2:3]
+    return pixels
 
 
-def point_cloud(depth: np.ndarray, intrinsics, extrinsics, *, centre=None, radius_px: int | None = None):
+def point_cloud(depth: np.ndarray, intrinsics, extrinsics, *, center=None, radius_px: int | None = None):
     """World points (N, 3) and their pixels (N, 2) of the valid depth pixels (optionally a window)."""
     height, width = depth.shape
-    if centre is None:
+    if center is None:
         rows, cols = np.mgrid[0:height, 0:width]
     else:
-        cx, cy = int(round(centre[0])), int(round(centre[1]))
-        rows, cols = np.mgrid[max(cy - radius_px, 0) : min(cy + radius_px + 1, height),
-                              max(cx - radius_px, 0) : min(cx + radius_px + 1, width)]
+        cx, cy = int(round(center[0])), int(round(center[1]))
+        rows, cols = np.mgrid[
+            max(cy - radius_px, 0) : min(cy + radius_px + 1, height),
+            max(cx - radius_px, 0) : min(cx + radius_px + 1, width),
+        ]
     rows, cols = rows.ravel(), cols.ravel()
     values = depth[rows, cols]
     keep = _valid(values)
     pixels = np.stack([cols[keep], rows[keep]], axis=1).astype(np.float64)
-    points = transform_points(as_extrinsics(extrinsics), deproject(pixels, values[keep], intrinsics))
+    points = camera.deproject(pixels, values[keep], as_intrinsics(intrinsics), as_extrinsics(extrinsics))
     return points, pixels

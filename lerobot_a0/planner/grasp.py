@@ -19,6 +19,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .trajectory import rotation_angle
+
 SWEEP_MARGIN = 0.005  # m of free space demanded around the jaws' sweep and the palm
 MIN_GRASP_DEPTH = 0.008  # m: a shallower hold is not a grasp
 
@@ -57,7 +59,9 @@ class GraspCandidate:
     closing: np.ndarray  # (3,) unit, gripper x: the direction the jaws close along
     width: float  # object extent between the jaws (m)
     depth: float  # how far the TCP sinks below the part's top along the approach (m)
-    misalignment: float = 0.0  # rad between the closing direction and the nearest edge normal of the part's top face
+    misalignment: float = (
+        0.0  # rad between the closing direction and the nearest edge normal of the part's top face
+    )
 
     @property
     def rotation(self) -> np.ndarray:
@@ -72,17 +76,19 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def surface_normal(points: np.ndarray, centre: np.ndarray, camera_position: np.ndarray, radius: float = 0.03):
+def surface_normal(points: np.ndarray, center: np.ndarray, camera_position: np.ndarray, radius: float = 0.03):
     """Unit normal of the surface around ``centre`` (PCA of nearby points), facing the camera."""
-    near = points[np.linalg.norm(points - centre, axis=1) < radius]
+    near = points[np.linalg.norm(points - center, axis=1) < radius]
     if len(near) < 5:
         return None
     _, _, vt = np.linalg.svd(near - near.mean(axis=0), full_matrices=False)
     normal = vt[-1]
-    return normal if normal @ (camera_position - centre) > 0 else -normal
+    return normal if normal @ (camera_position - center) > 0 else -normal
 
 
-def approach_directions(points: np.ndarray, contact: np.ndarray, camera_position: np.ndarray) -> list[np.ndarray]:
+def approach_directions(
+    points: np.ndarray, contact: np.ndarray, camera_position: np.ndarray
+) -> list[np.ndarray]:
     """Top-down, plus horizontally into the surface when the contact lies on a vertical face."""
     directions = [np.array([0.0, 0.0, -1.0])]
     normal = surface_normal(points, contact, camera_position, radius=0.02)
@@ -124,8 +130,14 @@ def _palm_limit(along, across, height, mid: float, gripper: GripperGeometry) -> 
     return float(np.max(height[under_palm])) - gripper.palm_offset + SWEEP_MARGIN
 
 
-def top_face_axes(points: np.ndarray, contact: np.ndarray, approach: np.ndarray, *, radius: float = 0.05,
-                  tolerance: float = 0.006) -> list[np.ndarray]:
+def top_face_axes(
+    points: np.ndarray,
+    contact: np.ndarray,
+    approach: np.ndarray,
+    *,
+    radius: float = 0.05,
+    tolerance: float = 0.006,
+) -> list[np.ndarray]:
     """Edge normals of the contacted part's top face (the face the contact lies on), if it has edges.
 
     The face is the points within ``tolerance`` of the contact's height and ``radius`` of it; its
@@ -157,28 +169,39 @@ def _misalignment(closing: np.ndarray, axes: list[np.ndarray]) -> float:
     return float(min(np.arccos(np.clip(abs(closing @ axis), 0.0, 1.0)) for axis in axes))
 
 
-def _candidate(points, heights_all, contact, approach, closing, offset, gripper: GripperGeometry, max_gap: float,
-               min_width: float):
+def _candidate(
+    points,
+    heights_all,
+    contact,
+    approach,
+    closing,
+    offset,
+    gripper: GripperGeometry,
+    max_gap: float,
+    min_width: float,
+):
     """The antipodal grasp of the finger-wide slab through ``contact + offset`` along ``closing``, or None.
 
     Heights are measured against the approach: how far a point sticks out toward the palm.
     """
     side = np.cross(approach, closing)
-    centre = contact + offset
-    rel = points - centre
+    center = contact + offset
+    rel = points - center
     along_all, across_all = rel @ closing, rel @ side
-    height_all = heights_all - (-(centre @ approach))
+    height_all = heights_all - (-(center @ approach))
     reach = gripper.max_opening / 2 + gripper.finger_thickness
     # The slab is a finger wide plus a margin: depth pixels are ~4 mm apart and may miss an edge.
-    slab = (np.abs(across_all) <= gripper.finger_width / 2 + SWEEP_MARGIN) & (np.abs(along_all) <= reach + 0.02)
+    slab = (np.abs(across_all) <= gripper.finger_width / 2 + SWEEP_MARGIN) & (
+        np.abs(along_all) <= reach + 0.02
+    )
     if slab.sum() < 6:
         return None
     along, height = along_all[slab], height_all[slab]
     support = np.percentile(height_all, 5)  # the surface the part stands on
-    near_centre = np.abs(along) < 0.006
-    if not near_centre.any():
+    near_center = np.abs(along) < 0.006
+    if not near_center.any():
         return None
-    top = float(np.max(height[near_centre]))
+    top = float(np.max(height[near_center]))
     if top - support < 0.006:  # the slab centre is the support itself: nothing to hold there
         return None
     depth = min(max(0.5 * (top - support), 0.004), gripper.finger_length - 0.01)
@@ -203,8 +226,10 @@ def _candidate(points, heights_all, contact, approach, closing, offset, gripper:
     # The open jaws come down at mid +- max_opening / 2 and close inwards: nothing else raised may be there.
     if np.any(np.abs(others - mid) <= gripper.max_opening / 2 + gripper.finger_thickness + SWEEP_MARGIN):
         return None
-    position = centre + closing * mid - approach * grasp_level
-    return GraspCandidate(position=position, approach=approach, closing=closing, width=width, depth=top - grasp_level)
+    position = center + closing * mid - approach * grasp_level
+    return GraspCandidate(
+        position=position, approach=approach, closing=closing, width=width, depth=top - grasp_level
+    )
 
 
 def sample_grasps(
@@ -233,15 +258,20 @@ def sample_grasps(
             misalignment = _misalignment(closing, face_axes)
             for a in offsets:
                 for b in offsets:
-                    candidate = _candidate(points, heights_all, contact, approach, closing,
-                                           a * closing + b * side, gripper, max_gap, min_width)
+                    candidate = _candidate(
+                        points,
+                        heights_all,
+                        contact,
+                        approach,
+                        closing,
+                        a * closing + b * side,
+                        gripper,
+                        max_gap,
+                        min_width,
+                    )
                     if candidate is not None:
                         candidates.append(replace(candidate, misalignment=misalignment))
     return candidates
-
-
-def _rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.arccos(np.clip((np.trace(a.T @ b) - 1) / 2, -1.0, 1.0)))
 
 
 def orient_like(candidate: GraspCandidate, reference_rotation: np.ndarray | None) -> GraspCandidate:
@@ -249,7 +279,8 @@ def orient_like(candidate: GraspCandidate, reference_rotation: np.ndarray | None
     if reference_rotation is None:
         return candidate
     flipped = replace(candidate, closing=-candidate.closing)
-    keep = _rotation_angle(candidate.rotation, reference_rotation) <= _rotation_angle(flipped.rotation, reference_rotation)
+    turn = rotation_angle(candidate.rotation, reference_rotation)
+    keep = turn <= rotation_angle(flipped.rotation, reference_rotation)
     return candidate if keep else flipped
 
 
@@ -281,12 +312,14 @@ def rank_grasps(
         cost += width_weight * (c.width - narrowest[tuple(np.round(c.approach, 3))])
         cost += alignment_weight * c.misalignment
         if reference_rotation is not None:
-            cost += rotation_weight * _rotation_angle(c.rotation, reference_rotation)
+            cost += rotation_weight * rotation_angle(c.rotation, reference_rotation)
         costs.append(cost)
     return [candidates[i] for i in np.argsort(costs, kind="stable")]
 
 
-def select_grasp(candidates: list[GraspCandidate], contact: np.ndarray, reference_rotation=None) -> GraspCandidate:
+def select_grasp(
+    candidates: list[GraspCandidate], contact: np.ndarray, reference_rotation=None
+) -> GraspCandidate:
     """G* = argmin_G ||G - X_t|| over the candidates (with `rank_grasps`' tie-breakers)."""
     ranked = rank_grasps(candidates, contact, reference_rotation)
     if not ranked:

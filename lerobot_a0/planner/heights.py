@@ -18,14 +18,14 @@ from __future__ import annotations
 import re
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
 from .geometry import ray_at_height
 
 
-class HeightLevel(str, Enum):
+class HeightLevel(StrEnum):
     AT_CONTACT_LEVEL = "at_contact_level"
     AT_TARGET_LEVEL = "at_target_level"
     ABOVE_TARGET = "above_target"
@@ -83,7 +83,10 @@ class FixedHeightChooser(HeightChooser):
         return [self.level] * len(query.surface_points)
 
 
-HEIGHT_CHOOSERS = {"rule": RuleBasedHeightChooser, **{lv.value: (lambda lv=lv: FixedHeightChooser(lv)) for lv in HeightLevel}}
+HEIGHT_CHOOSERS = {
+    "rule": RuleBasedHeightChooser,
+    **{lv.value: (lambda lv=lv: FixedHeightChooser(lv)) for lv in HeightLevel},
+}
 
 
 def make_height_chooser(spec: str | HeightChooser | None) -> HeightChooser:
@@ -93,7 +96,10 @@ def make_height_chooser(spec: str | HeightChooser | None) -> HeightChooser:
     if isinstance(spec, HeightChooser):
         return spec
     if spec not in HEIGHT_CHOOSERS:
-        raise ValueError(f"Unknown height chooser {spec!r}; choose one of {sorted(HEIGHT_CHOOSERS)} or pass a HeightChooser.")
+        raise ValueError(
+            f"Unknown height chooser {spec!r}; choose one of {sorted(HEIGHT_CHOOSERS)} or pass a "
+            "HeightChooser."
+        )
     return HEIGHT_CHOOSERS[spec]()
 
 
@@ -111,7 +117,9 @@ def resolve_heights(
     camera), the waypoint takes the surface point's horizontal position at that height instead.
     """
     if len(levels) != len(query.surface_points):
-        raise ValueError(f"{len(levels)} height levels for {len(query.surface_points)} post-contact waypoints.")
+        raise ValueError(
+            f"{len(levels)} height levels for {len(query.surface_points)} post-contact waypoints."
+        )
     rise = float(query.contact[2] - query.support_height)  # the contact's height above its support
     points = []
     for level, direction, surface in zip(levels, ray_directions, query.surface_points, strict=True):

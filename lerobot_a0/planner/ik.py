@@ -14,7 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+
+from .trajectory import interpolate_poses, rotation_angle
 
 
 class PathFollowingError(RuntimeError):
@@ -48,8 +49,7 @@ class IKSettings:
 
 def _pose_error(current: np.ndarray, target: np.ndarray) -> tuple[float, float]:
     position = float(np.linalg.norm(current[:3, 3] - target[:3, 3]))
-    rotation = float(Rotation.from_matrix(current[:3, :3].T @ target[:3, :3]).magnitude())
-    return position, rotation
+    return position, rotation_angle(current[:3, :3], target[:3, :3])
 
 
 class ArmKinematics:
@@ -63,7 +63,9 @@ class ArmKinematics:
         velocity_limits: rad/s per arm joint; bounds the joint change per control step.
     """
 
-    def __init__(self, model, joint_names, tcp_site: str, home, velocity_limits, settings: IKSettings | None = None):
+    def __init__(
+        self, model, joint_names, tcp_site: str, home, velocity_limits, settings: IKSettings | None = None
+    ):
         import mink
         import mujoco
 
@@ -84,7 +86,9 @@ class ArmKinematics:
         self.home = np.asarray(home, dtype=np.float64)
         self.velocity_limits = np.asarray(velocity_limits, dtype=np.float64)
         self.configuration = mink.Configuration(model)
-        self.frame_task = mink.FrameTask(tcp_site, "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-6)
+        self.frame_task = mink.FrameTask(
+            tcp_site, "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-6
+        )
         posture_cost = np.zeros(model.nv)
         posture_cost[self.dof_index] = self.settings.posture_cost
         other = np.setdiff1d(np.arange(model.nv), self.dof_index)
@@ -110,8 +114,9 @@ class ArmKinematics:
         if outside.size:
             raise ValueError(
                 f"{where} puts joints {[self.joint_names[i] for i in outside]} outside their limits "
-                f"({arm_q[outside].round(3).tolist()} not in {[(self.lower[i], self.upper[i]) for i in outside]}). "
-                "Is observation.state the raw joint positions in action order (A0 uses identity normalisation)?"
+                f"({arm_q[outside].round(3).tolist()} not in "
+                f"{[(self.lower[i], self.upper[i]) for i in outside]}). Is observation.state the raw joint "
+                "positions in action order (A0 uses identity normalisation)?"
             )
 
     def solve(self, arm_q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float, float]:
@@ -128,21 +133,29 @@ class ArmKinematics:
             position_error, rotation_error = _pose_error(current, target)
             if position_error < s.position_tolerance and rotation_error < s.rotation_tolerance:
                 break
-            velocity = mink.solve_ik(self.configuration, [self.frame_task, self.posture_task], 1.0, "daqp",
-                                     damping=s.damping, limits=self.limits)
+            velocity = mink.solve_ik(
+                self.configuration,
+                [self.frame_task, self.posture_task],
+                1.0,
+                "daqp",
+                damping=s.damping,
+                limits=self.limits,
+            )
             self.configuration.integrate_inplace(velocity, 1.0)
         current = self.configuration.get_transform_frame_to_world(self.tcp_site, "site").as_matrix()
         position_error, rotation_error = _pose_error(current, target)
         return self.configuration.q[self.qpos_index].copy(), position_error, rotation_error
 
-    def _check_reached(self, label: str, pose: np.ndarray, position_error: float, rotation_error: float,
-                       index: int) -> None:
+    def _check_reached(
+        self, label: str, pose: np.ndarray, position_error: float, rotation_error: float, index: int
+    ) -> None:
         s = self.settings
         if position_error > s.max_position_error or rotation_error > s.max_rotation_error:
             raise UnreachablePoseError(
                 f"{label}: the TCP cannot reach {np.round(pose[:3, 3], 3).tolist()} (residual "
-                f"{position_error * 1e3:.1f} mm, {np.rad2deg(rotation_error):.1f} deg after {s.max_iterations} IK "
-                "iterations): the pose is outside the arm's workspace or joint limits.",
+                f"{position_error * 1e3:.1f} mm, {np.rad2deg(rotation_error):.1f} deg after "
+                f"{s.max_iterations} IK iterations): the pose is outside the arm's workspace or joint "
+                "limits.",
                 index,
             )
 
@@ -170,7 +183,7 @@ class ArmKinematics:
                 if count > s.max_subdivisions:
                     count = s.max_subdivisions
                 pieces, q_sub = [], q_prev
-                for sub_pose in _interpolate_poses(pose_prev, pose, count):
+                for sub_pose in _subdivide(pose_prev, pose, count):
                     q_sub, pos_err, rot_err = self.solve(q_sub, sub_pose)
                     pieces.append((q_sub, pos_err, rot_err))
             for q_piece, pos_err, rot_err in pieces:
@@ -179,9 +192,10 @@ class ArmKinematics:
                 if np.any(step > max_step):
                     joint = int(np.argmax(step / max_step))
                     raise JointJumpError(
-                        f"{labels[index]}: joint {self.joint_names[joint]} would move {step[joint]:.3f} rad in one "
-                        f"{dt:.3f} s step (limit {max_step[joint]:.3f} rad) even after slowing the motion "
-                        f"{s.max_subdivisions}x: the IK switched branches near a singularity or a joint limit.",
+                        f"{labels[index]}: joint {self.joint_names[joint]} would move {step[joint]:.3f} rad "
+                        f"in one {dt:.3f} s step (limit {max_step[joint]:.3f} rad) even after slowing the "
+                        f"motion {s.max_subdivisions}x: the IK switched branches near a singularity or a "
+                        "joint limit.",
                         index,
                     )
                 targets.append(q_piece)
@@ -191,14 +205,11 @@ class ArmKinematics:
         return np.array(targets), np.array(owners)
 
 
-def _interpolate_poses(start: np.ndarray, end: np.ndarray, count: int) -> list[np.ndarray]:
-    phase = np.arange(1, count + 1) / count
-    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([start[:3, :3], end[:3, :3]])))
-    rotations = slerp(phase).as_matrix()
-    poses = []
-    for s, rotation in zip(phase, rotations, strict=True):
-        pose = np.eye(4)
-        pose[:3, :3] = rotation
-        pose[:3, 3] = start[:3, 3] + s * (end[:3, 3] - start[:3, 3])
-        poses.append(pose)
+def _subdivide(start: np.ndarray, end: np.ndarray, count: int) -> np.ndarray:
+    """``count`` 4x4 poses evenly spaced from ``start`` (excluded) to ``end`` (included)."""
+    positions, rotations = interpolate_poses(
+        start[:3, 3], start[:3, :3], end[:3, 3], end[:3, :3], np.arange(1, count + 1) / count
+    )
+    poses = np.tile(np.eye(4), (count, 1, 1))
+    poses[:, :3, :3], poses[:, :3, 3] = rotations, positions
     return poses

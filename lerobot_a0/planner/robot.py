@@ -1,6 +1,6 @@
 """The robot description the planner is configured by: kinematics, gripper geometry, commands.
 
-Everything comes from the simulator's `RobotSpec` (``lerobot_a0.sim.robots``) and the robot's own
+Everything comes from the robot's `RobotSpec` (`lerobot_a0.robots`) and the robot's own
 MJCF, so the same waypoints drive either arm: the IK runs on that model, and the gripper's
 dimensions are measured on its finger pads rather than restated here.
 """
@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_a0.robots import RobotSpec, get_robot_spec
+
 from .grasp import GripperGeometry
 from .ik import ArmKinematics, IKSettings
 
@@ -18,7 +20,7 @@ from .ik import ArmKinematics, IKSettings
 @dataclass
 class PlannerRobot:
     name: str
-    spec: object  # lerobot_a0.sim.robots.RobotSpec
+    spec: RobotSpec
     kinematics: ArmKinematics
     gripper: GripperGeometry
     tip_extension: float  # how far the closed fingertips reach past the TCP along the approach (m)
@@ -33,7 +35,7 @@ class PlannerRobot:
         return float(np.clip(closed, 0.0, 1.0))
 
 
-def _pad_extents(model, data, spec) -> tuple[np.ndarray, float]:
+def _pad_extents(model, data, spec: RobotSpec) -> tuple[np.ndarray, float]:
     """Half extents of a finger pad along the TCP's (x, y, z) and the fingertip's reach past the TCP."""
     import mujoco
 
@@ -41,7 +43,11 @@ def _pad_extents(model, data, spec) -> tuple[np.ndarray, float]:
     tcp_rotation, tcp_position = data.site_xmat[site].reshape(3, 3), data.site_xpos[site]
     joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, spec.gripper_joints[0])
     finger_body = int(model.jnt_bodyid[joint]) if joint >= 0 else -1
-    pads = [g for g in range(model.ngeom) if model.geom_bodyid[g] == finger_body and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+    pads = [
+        g
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == finger_body and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+    ]
     if finger_body < 0 or not pads:
         raise ValueError(f"cannot find the finger pad geometry of robot {spec.name!r} in its MJCF.")
     pad = pads[0]
@@ -51,13 +57,16 @@ def _pad_extents(model, data, spec) -> tuple[np.ndarray, float]:
     return half, tip
 
 
-def _palm_extents(model, data, spec) -> tuple[float, float, float]:
-    """Palm half extents along the TCP's x (closing) and y, and how far its finger-side face lies behind the TCP."""
+def _palm_extents(model, data, spec: RobotSpec) -> tuple[float, float, float]:
+    """Palm half extents along the TCP's x (closing) and y, and how far its finger-side face lies
+    behind the TCP."""
     import mujoco
 
     palm = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{spec.name}_palm")
     if palm < 0:
-        raise ValueError(f"cannot find the palm geometry '{spec.name}_palm' of robot {spec.name!r} in its MJCF.")
+        raise ValueError(
+            f"cannot find the palm geometry '{spec.name}_palm' of robot {spec.name!r} in its MJCF."
+        )
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, spec.tcp_site)
     tcp_rotation, tcp_position = data.site_xmat[site].reshape(3, 3), data.site_xpos[site]
     half = np.abs(tcp_rotation.T @ data.geom_xmat[palm].reshape(3, 3)) @ model.geom_size[palm]
@@ -70,11 +79,11 @@ def load_robot(name: str, ik_settings: IKSettings | None = None, source: str = "
     model as the env's ``robot_source`` does ("auto", "builtin", "menagerie")."""
     import mujoco
 
-    from lerobot_a0.sim.robots import get_robot_spec
-
     spec = get_robot_spec(name, source)
     model = spec.model()
-    kinematics = ArmKinematics(model, spec.arm_joints, spec.tcp_site, spec.home, spec.velocity_limits, ik_settings)
+    kinematics = ArmKinematics(
+        model, spec.arm_joints, spec.tcp_site, spec.home, spec.velocity_limits, ik_settings
+    )
     data = mujoco.MjData(model)
     data.qpos[:] = kinematics.full_q(spec.home)
     mujoco.mj_forward(model, data)
@@ -90,4 +99,6 @@ def load_robot(name: str, ik_settings: IKSettings | None = None, source: str = "
         palm_half_side=palm_side,
         palm_offset=palm_offset,
     )
-    return PlannerRobot(name=name, spec=spec, kinematics=kinematics, gripper=gripper, tip_extension=max(tip, 0.0))
+    return PlannerRobot(
+        name=name, spec=spec, kinematics=kinematics, gripper=gripper, tip_extension=max(tip, 0.0)
+    )

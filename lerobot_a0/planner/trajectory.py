@@ -47,6 +47,25 @@ def minimum_jerk(s: np.ndarray) -> np.ndarray:
     return 10 * s**3 - 15 * s**4 + 6 * s**5
 
 
+def rotation_angle(start: np.ndarray, end: np.ndarray) -> float:
+    """Angle (rad) of the rotation that turns the 3x3 frame ``start`` into ``end``."""
+    return float(Rotation.from_matrix(start.T @ end).magnitude())
+
+
+def interpolate_poses(
+    start_position: np.ndarray,
+    start_rotation: np.ndarray,
+    end_position: np.ndarray,
+    end_rotation: np.ndarray,
+    phase: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Poses at ``phase`` (N,) in [0, 1] from start to end: positions (N, 3) on the straight line and
+    rotations (N, 3, 3) along the shortest rotation (slerp)."""
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([start_rotation, end_rotation])))
+    positions = start_position + phase[:, None] * (end_position - start_position)
+    return positions, slerp(phase).as_matrix()
+
+
 def sample_path(
     start_position: np.ndarray,
     start_rotation: np.ndarray,
@@ -56,22 +75,24 @@ def sample_path(
     angular_speed: float = 1.2,
     min_duration: float = 0.1,
 ) -> SampledPath:
-    """Samples every ``dt`` seconds from the start pose through all keyframes (the start pose itself excluded)."""
+    """Samples every ``dt`` seconds from the start pose through all keyframes (the start pose itself
+    excluded)."""
     if dt <= 0:
         raise ValueError(f"the control period dt must be positive, got {dt}.")
     positions, rotations, gripper, owner = [], [], [], []
     position, rotation = np.asarray(start_position, float), np.asarray(start_rotation, float)
     for index, key in enumerate(keyframes):
         target_position, target_rotation = np.asarray(key.position, float), np.asarray(key.rotation, float)
-        endpoints = Rotation.from_matrix(np.stack([rotation, target_rotation]))
-        angle = float((endpoints[1] * endpoints[0].inv()).magnitude())
+        angle = rotation_angle(rotation, target_rotation)
         distance = float(np.linalg.norm(target_position - position))
         duration = max(distance / key.speed, angle / angular_speed, min_duration)
         steps = max(int(np.ceil(duration / dt)), 1)
         phase = minimum_jerk(np.arange(1, steps + 1) / steps)
-        slerp = Slerp([0.0, 1.0], endpoints)
-        positions.append(position + phase[:, None] * (target_position - position))
-        rotations.append(slerp(phase).as_matrix())
+        segment_positions, segment_rotations = interpolate_poses(
+            position, rotation, target_position, target_rotation, phase
+        )
+        positions.append(segment_positions)
+        rotations.append(segment_rotations)
         hold = int(round(key.dwell / dt))
         if hold:
             positions.append(np.repeat(target_position[None], hold, axis=0))

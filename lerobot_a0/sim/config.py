@@ -6,15 +6,26 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
+from lerobot_a0.data.contract import (
+    ACTION,
+    CAMERA_EXTRINSICS_SHAPE,
+    CAMERA_INTRINSICS_SHAPE,
+    ENV_CAMERA_EXTRINSICS,
+    ENV_CAMERA_INTRINSICS,
+    ENV_DEPTH,
+    ENV_STATE,
+    env_features_map,
+    env_pixels_key,
+)
 from lerobot_a0.data.frames import stored_frame_size
 
 GYM_ID = "lerobot_a0/A0Tabletop-v0"
 TASK_NAMES = ("place_object", "open_drawer", "press_button", "wipe_board")
 ROBOT_NAMES = ("panda", "kinova_gen3")
-ROBOT_SOURCES = ("auto", "builtin", "menagerie")  # see lerobot_a0.sim.robots.menagerie
+ROBOT_SOURCES = ("auto", "builtin", "menagerie")  # see lerobot_a0.robots.menagerie
 OBS_MODES = ("rgbd", "rgb", "state")
+CAMERA = "front"  # the scene's camera (`scene.CAMERA_NAME`; importing scene would load MuJoCo)
 
 
 @EnvConfig.register_subclass("a0_tabletop")
@@ -51,38 +62,38 @@ class A0TabletopEnvConfig(EnvConfig):
 
     def __post_init__(self):
         if self.task not in TASK_NAMES:
-            raise ValueError(f"Unknown a0_tabletop task {self.task!r}; choose one of {list(TASK_NAMES)} (--env.task).")
+            raise ValueError(
+                f"Unknown a0_tabletop task {self.task!r}; choose one of {list(TASK_NAMES)} (--env.task)."
+            )
         if self.robot not in ROBOT_NAMES:
-            raise ValueError(f"Unknown robot {self.robot!r}; choose one of {list(ROBOT_NAMES)} (--env.robot).")
+            raise ValueError(
+                f"Unknown robot {self.robot!r}; choose one of {list(ROBOT_NAMES)} (--env.robot)."
+            )
         if self.robot_source not in ROBOT_SOURCES:
             raise ValueError(
-                f"Unknown robot_source {self.robot_source!r}; choose one of {list(ROBOT_SOURCES)} (--env.robot_source)."
+                f"Unknown robot_source {self.robot_source!r}; choose one of {list(ROBOT_SOURCES)} "
+                "(--env.robot_source)."
             )
         if self.obs_mode not in OBS_MODES:
-            raise ValueError(f"Unknown obs_mode {self.obs_mode!r}; choose one of {list(OBS_MODES)} (--env.obs_mode).")
+            raise ValueError(
+                f"Unknown obs_mode {self.obs_mode!r}; choose one of {list(OBS_MODES)} (--env.obs_mode)."
+            )
         if self.episode_length < 1:
             raise ValueError(f"episode_length must be at least 1 step, got {self.episode_length}.")
         h, w = self.observation_height, self.observation_width
         features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(8,)),
-            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(8,)),
-            "camera_intrinsics": PolicyFeature(type=FeatureType.ENV, shape=(9,)),
-            "camera_extrinsics": PolicyFeature(type=FeatureType.ENV, shape=(16,)),
+            ENV_STATE: PolicyFeature(type=FeatureType.STATE, shape=(8,)),
+            ENV_CAMERA_INTRINSICS: PolicyFeature(type=FeatureType.ENV, shape=CAMERA_INTRINSICS_SHAPE),
+            ENV_CAMERA_EXTRINSICS: PolicyFeature(type=FeatureType.ENV, shape=CAMERA_EXTRINSICS_SHAPE),
         }
         if self.obs_mode in ("rgbd", "rgb"):
-            features["pixels/front"] = PolicyFeature(type=FeatureType.VISUAL, shape=(*stored_frame_size(h, w, self.pixels_size), 3))
+            pixels_hw = stored_frame_size(h, w, self.pixels_size)
+            features[env_pixels_key(CAMERA)] = PolicyFeature(type=FeatureType.VISUAL, shape=(*pixels_hw, 3))
         if self.obs_mode == "rgbd":
-            features["depth"] = PolicyFeature(type=FeatureType.ENV, shape=(h, w))
+            features[ENV_DEPTH] = PolicyFeature(type=FeatureType.ENV, shape=(h, w))
         self.features = {**features, **self.features}
-        self.features_map = {
-            ACTION: ACTION,
-            "agent_pos": OBS_STATE,
-            "pixels/front": f"{OBS_IMAGES}.front",
-            "depth": "observation.depth",
-            "camera_intrinsics": "observation.camera_intrinsics",
-            "camera_extrinsics": "observation.camera_extrinsics",
-            **self.features_map,
-        }
+        self.features_map = {**env_features_map([CAMERA]), **self.features_map}
 
     @property
     def package_name(self) -> str:

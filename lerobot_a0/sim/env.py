@@ -31,11 +31,20 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from lerobot_a0.camera import intrinsics_from_fovy, mujoco_camera_to_world, project
+from lerobot_a0.data.contract import (
+    CAMERA_EXTRINSICS_SHAPE,
+    CAMERA_INTRINSICS_SHAPE,
+    ENV_CAMERA_EXTRINSICS,
+    ENV_CAMERA_INTRINSICS,
+    ENV_DEPTH,
+    ENV_PIXELS,
+    ENV_STATE,
+)
 from lerobot_a0.data.frames import shrink_frame, stored_frame_size
+from lerobot_a0.robots import available_robots, get_robot_spec
 
-from .camera import intrinsics_from_fovy, mujoco_camera_to_world, project
 from .rendering import RgbdRenderer
-from .robots import available_robots, get_robot_spec
 from .scene import CAMERA_NAME, DEFAULT_CAMERA, PHYSICS_TIMESTEP, CameraPlacement, scene_spec
 from .tasks import TabletopTask, TaskOracle, available_tasks, make_task
 
@@ -67,10 +76,13 @@ class A0TabletopEnv(gym.Env):
         if obs_mode not in OBS_MODES:
             raise ValueError(f"Unknown obs_mode {obs_mode!r}; choose one of {list(OBS_MODES)}.")
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"Unsupported render_mode {render_mode!r}; only 'rgb_array' (or None) is available.")
+            raise ValueError(
+                f"Unsupported render_mode {render_mode!r}; only 'rgb_array' (or None) is available."
+            )
         if observation_height < 16 or observation_width < 16:
             raise ValueError(
-                f"Image size {observation_height}x{observation_width} is too small; use at least 16x16 pixels."
+                f"Image size {observation_height}x{observation_width} is too small; use at least 16x16 "
+                "pixels."
             )
         self.task = task
         self.robot = robot
@@ -88,8 +100,8 @@ class A0TabletopEnv(gym.Env):
         substeps = 1.0 / (self.fps * PHYSICS_TIMESTEP) if self.fps > 0 else 0.5
         if abs(substeps - round(substeps)) > 1e-6:
             raise ValueError(
-                f"fps={fps} does not divide the physics rate ({1 / PHYSICS_TIMESTEP:.0f} Hz); "
-                "use e.g. 5, 10, 20, 25 or 50."
+                f"fps={fps} does not divide the physics rate ({1 / PHYSICS_TIMESTEP:.0f} Hz); use e.g. 5, "
+                "10, 20, 25 or 50."
             )
         self.substeps = int(round(substeps))
 
@@ -110,21 +122,21 @@ class A0TabletopEnv(gym.Env):
         height, width = self.image_size
         low, high = self.robot_spec.joint_limits[:, 0], self.robot_spec.joint_limits[:, 1]
         entries: dict[str, spaces.Space] = {
-            "agent_pos": spaces.Box(
+            ENV_STATE: spaces.Box(
                 low=np.append(low, 0.0).astype(np.float32),
                 high=np.append(high, self.robot_spec.max_opening).astype(np.float32),
                 dtype=np.float32,
             ),
-            "camera_intrinsics": spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float32),
-            "camera_extrinsics": spaces.Box(-np.inf, np.inf, shape=(16,), dtype=np.float32),
+            ENV_CAMERA_INTRINSICS: spaces.Box(-np.inf, np.inf, CAMERA_INTRINSICS_SHAPE, dtype=np.float32),
+            ENV_CAMERA_EXTRINSICS: spaces.Box(-np.inf, np.inf, CAMERA_EXTRINSICS_SHAPE, dtype=np.float32),
         }
         if self.obs_mode in ("rgbd", "rgb"):
             pixels_hw = stored_frame_size(height, width, self.pixels_size)
-            entries["pixels"] = spaces.Dict(
+            entries[ENV_PIXELS] = spaces.Dict(
                 {CAMERA_NAME: spaces.Box(0, 255, shape=(*pixels_hw, 3), dtype=np.uint8)}
             )
         if self.obs_mode == "rgbd":
-            entries["depth"] = spaces.Box(0.0, np.inf, shape=(height, width), dtype=np.float32)
+            entries[ENV_DEPTH] = spaces.Box(0.0, np.inf, shape=(height, width), dtype=np.float32)
         return spaces.Dict(entries)
 
     # ------------------------------------------------------------------------------ gym API
@@ -157,8 +169,8 @@ class A0TabletopEnv(gym.Env):
         action = np.asarray(action, dtype=np.float64).reshape(-1)
         if action.shape != self.action_space.shape:
             raise ValueError(
-                f"Expected an action of shape {self.action_space.shape} (7 joint targets + 1 gripper command), "
-                f"got {action.shape}."
+                f"Expected an action of shape {self.action_space.shape} (7 joint targets + 1 gripper "
+                f"command), got {action.shape}."
             )
         if not np.all(np.isfinite(action)):
             raise ValueError(f"The action contains non-finite values: {action.tolist()}.")
@@ -201,7 +213,9 @@ class A0TabletopEnv(gym.Env):
     @property
     def camera_extrinsics(self) -> np.ndarray:
         """Camera-to-world 4x4, OpenCV axes."""
-        return mujoco_camera_to_world(self.data.cam_xpos[self._camera_id], self.data.cam_xmat[self._camera_id])
+        return mujoco_camera_to_world(
+            self.data.cam_xpos[self._camera_id], self.data.cam_xmat[self._camera_id]
+        )
 
     def project_points(self, world_points: np.ndarray) -> np.ndarray:
         """World points (N, 3) -> pixel coordinates (N, 2) as (u, v) = (column, row) of the front
@@ -246,16 +260,16 @@ class A0TabletopEnv(gym.Env):
     def _observation(self) -> dict:
         self._frame = None
         observation = {
-            "agent_pos": np.append(self.joint_positions(), self.gripper_opening()).astype(np.float32),
-            "camera_intrinsics": self.camera_intrinsics.reshape(9).astype(np.float32),
-            "camera_extrinsics": self.camera_extrinsics.reshape(16).astype(np.float32),
+            ENV_STATE: np.append(self.joint_positions(), self.gripper_opening()).astype(np.float32),
+            ENV_CAMERA_INTRINSICS: self.camera_intrinsics.reshape(CAMERA_INTRINSICS_SHAPE).astype(np.float32),
+            ENV_CAMERA_EXTRINSICS: self.camera_extrinsics.reshape(CAMERA_EXTRINSICS_SHAPE).astype(np.float32),
         }
         if self.obs_mode in ("rgbd", "rgb"):
             rgb, depth = self._ensure_renderer().render(self.data, CAMERA_NAME, depth=self.obs_mode == "rgbd")
             self._frame = rgb
-            observation["pixels"] = {CAMERA_NAME: shrink_frame(rgb, self.pixels_size)}
+            observation[ENV_PIXELS] = {CAMERA_NAME: shrink_frame(rgb, self.pixels_size)}
             if depth is not None:
-                observation["depth"] = depth
+                observation[ENV_DEPTH] = depth
         return observation
 
     def _info(self) -> dict:

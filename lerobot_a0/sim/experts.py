@@ -16,7 +16,7 @@ lower) is the planner's job, as it is when the waypoints come from A0.
 
 The module also registers, for ``lerobot-eval``, the env type ``a0_tabletop_oracle``
 (``a0_tabletop`` + an ``oracle_waypoints`` observation holding these waypoints) that the
-``a0_oracle`` policy (`lerobot_a0.planner.modeling_oracle`) executes.
+``a0_oracle`` policy (`lerobot_a0.modeling_oracle`) executes.
 """
 
 from __future__ import annotations
@@ -29,10 +29,18 @@ from gymnasium import spaces
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
-from lerobot_a0.planner import configuration_oracle  # noqa: F401  (registers the a0_oracle policy)
+from lerobot_a0.camera import pixels_to_uv
+from lerobot_a0.data.contract import (
+    DEFAULT_NUM_WAYPOINTS,
+    ENV_CAMERA_EXTRINSICS,
+    ENV_CAMERA_INTRINSICS,
+    ENV_DEPTH,
+    ENV_ORACLE_WAYPOINTS,
+    ENV_STATE,
+    ORACLE_WAYPOINTS,
+)
 from lerobot_a0.sim.config import A0TabletopEnvConfig
 
-NUM_WAYPOINTS = 5
 SETTLE_STEPS = 10  # control steps the last action is held after the plan, so objects come to rest
 
 
@@ -88,18 +96,36 @@ def on_surface_part(path: np.ndarray, surface_z: float, tolerance: float = 0.01)
     return path[near[0] : near[-1] + 1] if len(near) else path[-1:]
 
 
-def wipe_strokes(marks_xy: np.ndarray, long_axis_xy: np.ndarray, reach: tuple[float, float], height: float,
-                 margin: float = 0.005) -> np.ndarray:
+def wipe_strokes(
+    marks_xy: np.ndarray,
+    long_axis_xy: np.ndarray,
+    reach: tuple[float, float],
+    height: float,
+    tool_xy: np.ndarray,
+    margin: float = 0.005,
+) -> np.ndarray:
     """Four tool positions (4, 3): two strokes that sweep the marks with the tool's long side.
 
     The strokes run across the tool's long axis, so each sweeps a swath as wide as the tool is
     long; the two rows sit ``margin`` inside the marks' extent along that axis (one row, swept
     back and forth, if a single swath covers them). ``reach`` = (along the long axis, across it):
     how far from the tool's centre a mark still counts as under it.
+
+    A box-shaped tool looks the same turned half a turn, so the image does not show which way its
+    long axis points: of the sweep's mirror images, the one that starts at the corner nearest the
+    tool (at ``tool_xy``) is taken, which makes the waypoints a function of what the camera sees
+    (with the axis' sign, the labels of identical-looking scenes were two opposite paths).
     """
     a = np.asarray(long_axis_xy, dtype=np.float64) / np.linalg.norm(long_axis_xy)
     b = np.array([-a[1], a[0]])
     along, across = marks_xy @ a, marks_xy @ b
+    # The sweep's rectangle is centred on the marks' extent: mirroring it about that centre so the
+    # tool lies on the low side of both axes makes its first corner the one nearest the tool.
+    tool = np.asarray(tool_xy, dtype=np.float64)
+    if tool @ a > 0.5 * (along.min() + along.max()):
+        a, along = -a, -along
+    if tool @ b > 0.5 * (across.min() + across.max()):
+        b, across = -b, -across
     first, last = along.min() + reach[0] - margin, along.max() - reach[0] + margin
     low, high = across.min(), across.max()
     if last <= first:  # one swath covers them: sweep one row there and back
@@ -118,15 +144,19 @@ def post_contact_path(task: str, oracle, episode=None) -> np.ndarray:
     return path[1:] if len(path) > 1 else path
 
 
-def path_waypoints(contact: np.ndarray, path: np.ndarray, num_waypoints: int = NUM_WAYPOINTS) -> np.ndarray:
+def path_waypoints(
+    contact: np.ndarray, path: np.ndarray, num_waypoints: int = DEFAULT_NUM_WAYPOINTS
+) -> np.ndarray:
     """World waypoints (T, 3): the contact point and ``T - 1`` corner-preserving points of ``path``."""
-    full = np.vstack([np.asarray(contact, dtype=np.float64)[None], np.asarray(path, dtype=np.float64).reshape(-1, 3)])
+    full = np.vstack(
+        [np.asarray(contact, dtype=np.float64)[None], np.asarray(path, dtype=np.float64).reshape(-1, 3)]
+    )
     return np.vstack([full[:1], select_path_points(full, num_waypoints - 1)])
 
 
-def normalise_pixels(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
+def normalize_pixels(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
     """Pixels (x, y) of the image -> the contract's (u, v) = (x / W, y / H), inside [0, 1]."""
-    return np.clip(np.asarray(pixels, dtype=np.float64) / np.array([width, height]), 0.0, 1.0).astype(np.float32)
+    return np.clip(pixels_to_uv(pixels, width, height), 0.0, 1.0).astype(np.float32)
 
 
 def _wipe_path(env, oracle) -> np.ndarray:
@@ -137,23 +167,29 @@ def _wipe_path(env, oracle) -> np.ndarray:
     half = wipe_board.ERASER_HALF
     reach = (half[0] + wipe_board.MARK_RADIUS / 2, half[1] + wipe_board.MARK_RADIUS / 2)
     height = float(np.min(np.asarray(oracle.object_path)[1:, 2]))  # the oracle's on-board level
-    return wipe_strokes(env.episode.marks_world, rotation[:2, 0], reach, height)
+    return wipe_strokes(env.episode.marks_world, rotation[:2, 0], reach, height, oracle.grasp_point[:2])
 
 
-def ground_truth_world_waypoints(env, num_waypoints: int = NUM_WAYPOINTS) -> np.ndarray:
+def ground_truth_world_waypoints(env, num_waypoints: int = DEFAULT_NUM_WAYPOINTS) -> np.ndarray:
     """(T, 3) world waypoints of an `A0TabletopEnv`'s current state: the oracle's contact point,
     then ``T - 1`` points of the path the object (or tool) should take."""
     env = env.unwrapped
     oracle = env.task_oracle()
-    path = _wipe_path(env, oracle) if env.task == "wipe_board" else post_contact_path(env.task, oracle, env.episode)
+    path = (
+        _wipe_path(env, oracle)
+        if env.task == "wipe_board"
+        else post_contact_path(env.task, oracle, env.episode)
+    )
     return path_waypoints(oracle.contact_point, path, num_waypoints)
 
 
-def ground_truth_waypoints(env, num_waypoints: int = NUM_WAYPOINTS) -> np.ndarray:
+def ground_truth_waypoints(env, num_waypoints: int = DEFAULT_NUM_WAYPOINTS) -> np.ndarray:
     """(T, 2) the same, projected into the front camera and normalised: the data contract's waypoints."""
     env = env.unwrapped
     height, width = env.image_size
-    return normalise_pixels(env.project_points(ground_truth_world_waypoints(env, num_waypoints)), width, height)
+    return normalize_pixels(
+        env.project_points(ground_truth_world_waypoints(env, num_waypoints)), width, height
+    )
 
 
 @dataclass
@@ -180,7 +216,7 @@ class ScriptedExpert:
         num_waypoints: T.
     """
 
-    def __init__(self, env, planner=None, num_waypoints: int = NUM_WAYPOINTS):
+    def __init__(self, env, planner=None, num_waypoints: int = DEFAULT_NUM_WAYPOINTS):
         from lerobot_a0.planner.execution import ActionExecutionPlanner
 
         self.env = env.unwrapped
@@ -188,11 +224,13 @@ class ScriptedExpert:
             robot=self.env.robot, fps=self.env.fps, robot_source=self.env.robot_source
         )
         if self.planner.robot_name != self.env.robot:
-            raise ValueError(f"the planner drives {self.planner.robot_name!r} but the env has {self.env.robot!r}.")
+            raise ValueError(
+                f"the planner drives {self.planner.robot_name!r} but the env has {self.env.robot!r}."
+            )
         if self.planner.robot.spec.source != self.env.robot_source:
             raise ValueError(
-                f"the planner's {self.env.robot} model is the {self.planner.robot.spec.source} one but the env's is "
-                f"the {self.env.robot_source} one; build both with the same robot_source."
+                f"the planner's {self.env.robot} model is the {self.planner.robot.spec.source} one but the "
+                f"env's is the {self.env.robot_source} one; build both with the same robot_source."
             )
         self.num_waypoints = num_waypoints
 
@@ -207,13 +245,23 @@ class ScriptedExpert:
     def plan(self, observation: dict):
         """An `ExecutionPlan` from the raw env observation (raises `PlanningError`)."""
         return self.planner.plan_episode(
-            self.waypoints(), observation["depth"], observation["camera_intrinsics"],
-            observation["camera_extrinsics"], observation["agent_pos"], self.env.task_description,
+            self.waypoints(),
+            observation[ENV_DEPTH],
+            observation[ENV_CAMERA_INTRINSICS],
+            observation[ENV_CAMERA_EXTRINSICS],
+            observation[ENV_STATE],
+            self.env.task_description,
             interaction=self.env.task_oracle().interaction,
         )
 
-    def rollout(self, seed: int, *, record: bool = False, settle_steps: int = SETTLE_STEPS,
-                max_steps: int | None = None) -> Rollout:
+    def rollout(
+        self,
+        seed: int,
+        *,
+        record: bool = False,
+        settle_steps: int = SETTLE_STEPS,
+        max_steps: int | None = None,
+    ) -> Rollout:
         """Reset to ``seed``, plan once from the first observation, play the plan out.
 
         With ``record``, every step's observation, action and the world position of the point the
@@ -239,7 +287,9 @@ class ScriptedExpert:
         try:
             for action in actions:
                 if record:
-                    frames.append({"observation": observation, "action": action, "point": self._point(body, offset)})
+                    frames.append(
+                        {"observation": observation, "action": action, "point": self._point(body, offset)}
+                    )
                 observation, _, terminated, truncated, info = self.env.step(action)
                 steps += 1
                 success = bool(info["is_success"])
@@ -267,35 +317,38 @@ class ScriptedExpert:
 # ------------------------------------------------------------------------------------------------
 # lerobot-eval with ground-truth waypoints: the a0_tabletop env plus an ``oracle_waypoints``
 # observation (-> ``observation.oracle_waypoints``), read by the ``a0_oracle`` policy
-# (`lerobot_a0.planner.modeling_oracle`), which sends them through the planner like A0 would.
+# (`lerobot_a0.modeling_oracle`), which sends them through the planner like A0 would.
 
 ORACLE_GYM_ID = "lerobot_a0/A0TabletopOracle-v0"
-ORACLE_WAYPOINTS = "oracle_waypoints"
 
 
 class OracleWaypoints(gym.ObservationWrapper):
     """Adds ``oracle_waypoints`` (T, 2) float32: the ground-truth waypoints of the current frame."""
 
-    def __init__(self, env: gym.Env, num_waypoints: int = NUM_WAYPOINTS):
+    def __init__(self, env: gym.Env, num_waypoints: int = DEFAULT_NUM_WAYPOINTS):
         super().__init__(env)
         self.num_waypoints = num_waypoints
         self.observation_space = spaces.Dict(
-            {**env.observation_space.spaces,
-             ORACLE_WAYPOINTS: spaces.Box(0.0, 1.0, shape=(num_waypoints, 2), dtype=np.float32)}
+            {
+                **env.observation_space.spaces,
+                ENV_ORACLE_WAYPOINTS: spaces.Box(0.0, 1.0, shape=(num_waypoints, 2), dtype=np.float32),
+            }
         )
 
     def observation(self, observation: dict) -> dict:
-        return {**observation, ORACLE_WAYPOINTS: ground_truth_waypoints(self.env, self.num_waypoints)}
+        return {**observation, ENV_ORACLE_WAYPOINTS: ground_truth_waypoints(self.env, self.num_waypoints)}
 
 
-def make_oracle_env(num_waypoints: int = NUM_WAYPOINTS, **env_kwargs) -> gym.Env:
+def make_oracle_env(num_waypoints: int = DEFAULT_NUM_WAYPOINTS, **env_kwargs) -> gym.Env:
     from lerobot_a0.sim.env import A0TabletopEnv
 
     return OracleWaypoints(A0TabletopEnv(**env_kwargs), num_waypoints)
 
 
 if ORACLE_GYM_ID not in gym.registry:
-    gym.register(id=ORACLE_GYM_ID, entry_point="lerobot_a0.sim.experts:make_oracle_env", max_episode_steps=300)
+    gym.register(
+        id=ORACLE_GYM_ID, entry_point="lerobot_a0.sim.experts:make_oracle_env", max_episode_steps=300
+    )
 
 
 @EnvConfig.register_subclass("a0_tabletop_oracle")
@@ -305,12 +358,13 @@ class A0TabletopOracleEnvConfig(A0TabletopEnvConfig):
     (``observation.oracle_waypoints``): ``lerobot-eval --env.type=a0_tabletop_oracle
     --policy.type=a0_oracle`` measures the planner's success with perfect waypoints."""
 
-    num_waypoints: int = NUM_WAYPOINTS
+    num_waypoints: int = DEFAULT_NUM_WAYPOINTS
 
     def __post_init__(self):
         super().__post_init__()
-        self.features[ORACLE_WAYPOINTS] = PolicyFeature(type=FeatureType.ENV, shape=(self.num_waypoints, 2))
-        self.features_map[ORACLE_WAYPOINTS] = f"observation.{ORACLE_WAYPOINTS}"
+        waypoints_shape = (self.num_waypoints, 2)
+        self.features[ENV_ORACLE_WAYPOINTS] = PolicyFeature(type=FeatureType.ENV, shape=waypoints_shape)
+        self.features_map[ENV_ORACLE_WAYPOINTS] = ORACLE_WAYPOINTS
 
     @property
     def package_name(self) -> str:

@@ -14,6 +14,9 @@ import mujoco
 import numpy as np
 import torch
 
+from lerobot_a0.camera import uv_to_pixels
+from lerobot_a0.data.contract import DEFAULT_NUM_WAYPOINTS, ENV_PIXELS
+
 from .scene import CAMERA_NAME
 
 DEFAULT_TOLERANCE_PX = 2.0
@@ -56,7 +59,7 @@ def contact_hits(
 ) -> bool:
     """Whether a normalised contact point (u, v) of the frame lies on ``mask`` within the tolerance."""
     height, width = np.asarray(mask).shape
-    pixel = np.asarray(contact_uv, dtype=np.float64).reshape(2) * np.array([width, height])
+    pixel = uv_to_pixels(np.asarray(contact_uv).reshape(2), width, height)
     return distance_to_mask(pixel, mask) <= tolerance_px
 
 
@@ -73,7 +76,11 @@ class GroundingScene:
 
 
 def grounding_scenes(
-    task: str, seeds, robot: str = "panda", image_size: tuple[int, int] = (224, 224), num_waypoints: int = 5
+    task: str,
+    seeds,
+    robot: str = "panda",
+    image_size: tuple[int, int] = (224, 224),
+    num_waypoints: int = DEFAULT_NUM_WAYPOINTS,
 ) -> list[GroundingScene]:
     """Render the first frame of each seed of ``task`` with its target mask and ground truth."""
     from .env import A0TabletopEnv
@@ -95,7 +102,7 @@ def grounding_scenes(
                     task,
                     int(seed),
                     env.task_description,
-                    observation["pixels"][CAMERA_NAME],
+                    observation[ENV_PIXELS][CAMERA_NAME],
                     target_pixels(env),
                     ground_truth_waypoints(env, num_waypoints),
                 )

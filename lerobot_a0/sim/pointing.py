@@ -25,10 +25,16 @@ import time
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
+from lerobot_a0.camera import inside_image
 from lerobot_a0.data.contract import (
     CAMERA_EXTRINSICS,
     CAMERA_INTRINSICS,
+    DEFAULT_NUM_WAYPOINTS,
+    ENV_CAMERA_EXTRINSICS,
+    ENV_CAMERA_INTRINSICS,
+    ENV_PIXELS,
     WAYPOINTS,
     WAYPOINTS_MASK,
     image_key,
@@ -37,8 +43,12 @@ from lerobot_a0.data.contract import (
     waypoint_features,
 )
 from lerobot_a0.data.frames import shrink_frame, stored_frame_size
-from lerobot_a0.sim.camera import inside_image
+from lerobot_a0.data.writer import Episode, WaypointDatasetWriter
+from lerobot_a0.robots import available_robots
+from lerobot_a0.sim.env import A0TabletopEnv
+from lerobot_a0.sim.experts import ground_truth_world_waypoints, normalize_pixels
 from lerobot_a0.sim.scene import CAMERA_NAME as CAMERA
+from lerobot_a0.sim.tasks import available_tasks, resolve_tasks
 
 logger = logging.getLogger(__name__)
 
@@ -67,8 +77,6 @@ def scene_label(
     env, labels: str, num_waypoints: int, rng: np.random.Generator
 ) -> tuple[str, np.ndarray, np.ndarray]:
     """(instruction, waypoints (T, 2), mask (T,)) of the env's current (freshly reset) scene."""
-    from lerobot_a0.sim.experts import ground_truth_world_waypoints
-
     env = env.unwrapped
     height, width = env.image_size
     pixels = env.project_points(ground_truth_world_waypoints(env, num_waypoints))
@@ -77,7 +85,7 @@ def scene_label(
         raise ValueError(
             f"the contact point {pixels[0].round(1).tolist()} is outside the {width}x{height} image"
         )
-    waypoints = np.clip(pixels / np.array([width, height]), 0.0, 1.0).astype(np.float32)
+    waypoints = normalize_pixels(pixels, width, height)
     if labels == "contact":
         mask = np.zeros(num_waypoints, dtype=np.float32)
         mask[0] = 1.0
@@ -88,11 +96,11 @@ def scene_label(
 
 def _scene_frame(observation: dict, waypoints: np.ndarray, mask: np.ndarray, frame_size: int | None) -> dict:
     return {
-        image_key(CAMERA): shrink_frame(observation["pixels"][CAMERA], frame_size),
+        image_key(CAMERA): shrink_frame(observation[ENV_PIXELS][CAMERA], frame_size),
         WAYPOINTS: waypoints,
         WAYPOINTS_MASK: mask,
-        CAMERA_INTRINSICS: observation["camera_intrinsics"].astype(np.float32),
-        CAMERA_EXTRINSICS: observation["camera_extrinsics"].astype(np.float32),
+        CAMERA_INTRINSICS: observation[ENV_CAMERA_INTRINSICS].astype(np.float32),
+        CAMERA_EXTRINSICS: observation[ENV_CAMERA_EXTRINSICS].astype(np.float32),
     }
 
 
@@ -120,7 +128,7 @@ def write_pointing_dataset(
     repo_id: str | None = None,
     image_size: tuple[int, int] = (224, 224),
     frame_size: int | None = None,
-    num_waypoints: int = 5,
+    num_waypoints: int = DEFAULT_NUM_WAYPOINTS,
     history_stride: int | None = None,
     resume: bool = False,
     progress: bool = True,
@@ -131,11 +139,6 @@ def write_pointing_dataset(
     waypoints stay normalised to the ``image_size`` frame the env renders. ``history_stride`` stores
     the previous frame beside each scene (the scene itself: nothing has moved yet).
     """
-    from tqdm.auto import tqdm
-
-    from lerobot_a0.data.writer import Episode, WaypointDatasetWriter
-    from lerobot_a0.sim.env import A0TabletopEnv
-
     if labels not in LABEL_KINDS:
         raise ValueError(f"labels must be one of {LABEL_KINDS}, got {labels!r}.")
     features = scene_features(image_size, frame_size, num_waypoints, history_stride)
@@ -173,9 +176,6 @@ def write_pointing_dataset(
 
 
 def main(argv: list[str] | None = None) -> int:
-    from lerobot_a0.sim.robots import available_robots
-    from lerobot_a0.sim.tasks import available_tasks, resolve_tasks
-
     parser = argparse.ArgumentParser(
         prog="lerobot-a0-pointing",
         description="Write still a0_tabletop scenes labelled from the simulator (pointing pretraining set).",

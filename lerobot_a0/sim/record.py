@@ -30,11 +30,16 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_a0.sim.camera import inside_image
+from lerobot_a0.camera import inside_image, pixels_to_uv
 from lerobot_a0.data.contract import (
     ACTION,
     CAMERA_EXTRINSICS,
     CAMERA_INTRINSICS,
+    DEFAULT_NUM_WAYPOINTS,
+    ENV_CAMERA_EXTRINSICS,
+    ENV_CAMERA_INTRINSICS,
+    ENV_PIXELS,
+    ENV_STATE,
     STATE,
     WAYPOINTS,
     WAYPOINTS_MASK,
@@ -49,8 +54,14 @@ logger = logging.getLogger(__name__)
 CAMERA = "front"
 
 
-def frame_labels(points: np.ndarray, waypoint_steps: list[int], project, width: int, height: int,
-                 num_waypoints: int = 5) -> tuple[np.ndarray, np.ndarray]:
+def frame_labels(
+    points: np.ndarray,
+    waypoint_steps: list[int],
+    project,
+    width: int,
+    height: int,
+    num_waypoints: int = DEFAULT_NUM_WAYPOINTS,
+) -> tuple[np.ndarray, np.ndarray]:
     """Waypoint labels (N, T, 2) and masks (N, T) of every recorded frame.
 
     Args:
@@ -68,7 +79,7 @@ def frame_labels(points: np.ndarray, waypoint_steps: list[int], project, width: 
         ahead = (ahead + [ahead[-1]] * num_waypoints)[:num_waypoints]
         pixels = project(np.array(ahead))
         inside = inside_image(pixels, width, height)
-        uv = np.clip(pixels / np.array([width, height]), 0.0, 1.0)
+        uv = np.clip(pixels_to_uv(pixels, width, height), 0.0, 1.0)
         mask = inside.astype(np.float32)
         mask[0] = 1.0  # the contact point is always supervised (clipped if it left the image)
         labels.append(uv.astype(np.float32))
@@ -99,30 +110,41 @@ def _episode_frames(rollout, plan_steps, env, num_waypoints, frame_size: int | N
     for t, frame in enumerate(rollout.frames[:-1]):
         observation = frame["observation"]
         yield {
-            image_key(CAMERA): shrink_frame(observation["pixels"][CAMERA], frame_size),
+            image_key(CAMERA): shrink_frame(observation[ENV_PIXELS][CAMERA], frame_size),
             WAYPOINTS: labels[t],
             WAYPOINTS_MASK: masks[t],
-            STATE: observation["agent_pos"].astype(np.float32),
+            STATE: observation[ENV_STATE].astype(np.float32),
             ACTION: np.asarray(frame["action"], dtype=np.float32),
-            CAMERA_INTRINSICS: observation["camera_intrinsics"].astype(np.float32),
-            CAMERA_EXTRINSICS: observation["camera_extrinsics"].astype(np.float32),
+            CAMERA_INTRINSICS: observation[ENV_CAMERA_INTRINSICS].astype(np.float32),
+            CAMERA_EXTRINSICS: observation[ENV_CAMERA_EXTRINSICS].astype(np.float32),
         }
 
 
-def dataset_features(robot: str, image_size: tuple[int, int], num_waypoints: int, use_videos: bool,
-                     frame_size: int | None = None, history_stride: int | None = None) -> dict:
+def dataset_features(
+    robot: str,
+    image_size: tuple[int, int],
+    num_waypoints: int,
+    use_videos: bool,
+    frame_size: int | None = None,
+    history_stride: int | None = None,
+) -> dict:
     """The recorded features; with ``frame_size`` the frames are stored shrunk to fit that model
     input size and the original size is noted (waypoints stay normalised to the rendered frame);
     with ``history_stride`` each frame's previous frame is stored beside it."""
     from lerobot_a0.data.frames import stored_frame_size
-    from lerobot_a0.sim.robots import get_robot_spec
+    from lerobot_a0.robots import get_robot_spec
 
     spec = get_robot_spec(robot)
     joints = list(spec.arm_joints)
     features = waypoint_features(
-        {CAMERA: stored_frame_size(*image_size, frame_size)}, num_waypoints, use_videos=use_videos,
-        state_dim=len(joints) + 1, action_dim=len(joints) + 1, camera_calibration=True,
-        state_names=joints + ["gripper_opening"], action_names=joints + ["gripper_command"],
+        {CAMERA: stored_frame_size(*image_size, frame_size)},
+        num_waypoints,
+        use_videos=use_videos,
+        state_dim=len(joints) + 1,
+        action_dim=len(joints) + 1,
+        camera_calibration=True,
+        state_names=joints + ["gripper_opening"],
+        action_names=joints + ["gripper_command"],
         history_stride=history_stride,
     )
     return record_original_image_size(features, image_size[1], image_size[0]) if frame_size else features
@@ -138,7 +160,7 @@ def record(
     repo_id: str | None = None,
     fps: int = 10,
     image_size: tuple[int, int] = (224, 224),
-    num_waypoints: int = 5,
+    num_waypoints: int = DEFAULT_NUM_WAYPOINTS,
     use_videos: bool = False,
     frame_size: int | None = None,
     history_stride: int | None = None,
@@ -157,13 +179,26 @@ def record(
     features = dataset_features(robot, image_size, num_waypoints, use_videos, frame_size, history_stride)
     repo_id = repo_id or f"lerobot_a0/a0_tabletop_{robot}"
     reports = {task: TaskReport() for task in tasks}
-    bar = tqdm(total=episodes * len(tasks), desc=f"recording {Path(output).name}", unit="episode", disable=not progress)
-    with WaypointDatasetWriter(output, repo_id, fps, features, resume=resume, robot_type=robot, strict=True) as writer:
+    bar = tqdm(
+        total=episodes * len(tasks),
+        desc=f"recording {Path(output).name}",
+        unit="episode",
+        disable=not progress,
+    )
+    with WaypointDatasetWriter(
+        output, repo_id, fps, features, resume=resume, robot_type=robot, strict=True
+    ) as writer:
         for task in tasks:
             report, start = reports[task], time.perf_counter()
             # Demonstrations play the whole plan (release and retreat included) and must end in success.
-            env = A0TabletopEnv(task=task, robot=robot, fps=fps, observation_height=image_size[0],
-                                observation_width=image_size[1], terminate_on_success=False)
+            env = A0TabletopEnv(
+                task=task,
+                robot=robot,
+                fps=fps,
+                observation_height=image_size[0],
+                observation_width=image_size[1],
+                terminate_on_success=False,
+            )
             expert = ScriptedExpert(env, num_waypoints=num_waypoints)
             try:
                 for seed in range(seed_start, seed_start + episodes):
@@ -176,7 +211,8 @@ def record(
                     rollout = expert.rollout(seed, record=True)
                     if not rollout.success:
                         report.failed[seed] = rollout.failure or "not successful: " + ", ".join(
-                            f"{k}={v:.3g}" for k, v in rollout.info.items() if k != "is_success")
+                            f"{k}={v:.3g}" for k, v in rollout.info.items() if k != "is_success"
+                        )
                         continue
                     steps = rollout.plan.waypoint_steps()
                     frames = _episode_frames(rollout, steps, env, num_waypoints, frame_size)
@@ -194,7 +230,7 @@ def record(
 
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:
-    from lerobot_a0.sim.robots import available_robots
+    from lerobot_a0.robots import available_robots
     from lerobot_a0.sim.tasks import available_tasks, resolve_tasks
 
     parser = argparse.ArgumentParser(
@@ -210,15 +246,27 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--repo-id", default=None, help="dataset id (default lerobot_a0/a0_tabletop_<robot>)")
     parser.add_argument("--fps", type=int, default=10)
     parser.add_argument("--image-size", type=int, nargs=2, default=[224, 224], metavar=("HEIGHT", "WIDTH"))
-    parser.add_argument("--num-waypoints", type=int, default=5)
-    parser.add_argument("--frame-size", type=int, default=None,
-                        help="store frames shrunk to this model input size (64 for a0_tiny: faster training); "
-                        "waypoints stay normalised to the rendered --image-size frame")
-    parser.add_argument("--history-stride", type=int, default=None,
-                        help="also store each frame's previous frame this many steps back, for training with "
-                        "--policy.previous_frame_source=stored (no observation delta indices: faster loading)")
-    parser.add_argument("--video", action="store_true", help="store frames as AV1 video instead of PNG images")
-    parser.add_argument("--resume", action="store_true", help="continue a dataset; recorded seeds are skipped")
+    parser.add_argument("--num-waypoints", type=int, default=DEFAULT_NUM_WAYPOINTS)
+    parser.add_argument(
+        "--frame-size",
+        type=int,
+        default=None,
+        help="store frames shrunk to this model input size (64 for a0_tiny: faster training); "
+        "waypoints stay normalised to the rendered --image-size frame",
+    )
+    parser.add_argument(
+        "--history-stride",
+        type=int,
+        default=None,
+        help="also store each frame's previous frame this many steps back, for training with "
+        "--policy.previous_frame_source=stored (no observation delta indices: faster loading)",
+    )
+    parser.add_argument(
+        "--video", action="store_true", help="store frames as AV1 video instead of PNG images"
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="continue a dataset; recorded seeds are skipped"
+    )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     try:
@@ -244,9 +292,20 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     try:
         reports = record(
-            args.output, args.tasks, args.robot, args.episodes, seed_start=args.seed_start, repo_id=args.repo_id,
-            fps=args.fps, image_size=tuple(args.image_size), num_waypoints=args.num_waypoints, use_videos=args.video,
-            frame_size=args.frame_size, history_stride=args.history_stride, resume=args.resume, progress=not args.no_progress,
+            args.output,
+            args.tasks,
+            args.robot,
+            args.episodes,
+            seed_start=args.seed_start,
+            repo_id=args.repo_id,
+            fps=args.fps,
+            image_size=tuple(args.image_size),
+            num_waypoints=args.num_waypoints,
+            use_videos=args.video,
+            frame_size=args.frame_size,
+            history_stride=args.history_stride,
+            resume=args.resume,
+            progress=not args.no_progress,
         )
     except FileExistsError as err:
         print(f"lerobot-a0-record: {err}", file=sys.stderr)
@@ -254,7 +313,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{args.output}: {args.robot}, {time.perf_counter() - start:.0f} s")
     print("| task | kept | failed | already present | frames | seconds |\n|---|---|---|---|---|---|")
     for task, r in reports.items():
-        print(f"| {task} | {r.kept}/{r.attempted} | {len(r.failed)} | {r.skipped_existing} | {r.frames} | {r.seconds:.0f} |")
+        print(
+            f"| {task} | {r.kept}/{r.attempted} | {len(r.failed)} | {r.skipped_existing} | {r.frames} | "
+            f"{r.seconds:.0f} |"
+        )
     for task, r in reports.items():
         for seed, reason in r.failed.items():
             print(f"  not kept: {task} seed {seed}: {reason}")

@@ -16,7 +16,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
+from lerobot_a0.data.contract import ENV_PIXELS
+
 from .env import A0TabletopEnv
+from .scene import CAMERA_NAME
 from .tasks import available_tasks
 
 Annotator = Callable[[A0TabletopEnv, Image.Image], Image.Image]
@@ -34,8 +37,11 @@ def draw_oracle(env: A0TabletopEnv, image: Image.Image) -> Image.Image:
         r = 1.5 * scale[0]
         draw.ellipse([p[0] - r, p[1] - r, p[0] + r, p[1] + r], fill=(255, 230, 0))
     r = 4 * scale[0]
-    draw.ellipse([contact[0] - r, contact[1] - r, contact[0] + r, contact[1] + r], outline=(255, 0, 60),
-                 width=max(1, int(scale[0])))
+    draw.ellipse(
+        [contact[0] - r, contact[1] - r, contact[0] + r, contact[1] + r],
+        outline=(255, 0, 60),
+        width=max(1, int(scale[0])),
+    )
     return image
 
 
@@ -53,10 +59,12 @@ def render_task_pictures(
     output.mkdir(parents=True, exist_ok=True)
     paths = []
     for task in tasks or available_tasks():
-        env = A0TabletopEnv(task=task, robot=robot, observation_height=size, observation_width=size, obs_mode="rgb")
+        env = A0TabletopEnv(
+            task=task, robot=robot, observation_height=size, observation_width=size, obs_mode="rgb"
+        )
         try:
             obs, _ = env.reset(seed=seed)
-            image = Image.fromarray(obs["pixels"]["front"])
+            image = Image.fromarray(obs[ENV_PIXELS][CAMERA_NAME])
             if annotate is not None:
                 image = annotate(env, image)
             path = output / f"{task}.png"
@@ -69,12 +77,16 @@ def render_task_pictures(
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--output", type=Path, required=True, help="folder for the PNG files")
     parser.add_argument("--robot", default="panda", choices=["panda", "kinova_gen3"])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--size", type=int, default=448, help="picture width and height in pixels")
-    parser.add_argument("--oracle", action="store_true", help="draw the oracle's contact point and object path")
+    parser.add_argument(
+        "--oracle", action="store_true", help="draw the oracle's contact point and object path"
+    )
     args = parser.parse_args(argv)
     render_task_pictures(args.output, args.robot, args.seed, args.size, draw_oracle if args.oracle else None)
 

@@ -8,6 +8,8 @@ off (the scene also sets ``offsamples=0``): ~4x faster at 224 px and invisible t
 
 from __future__ import annotations
 
+import contextlib
+
 import mujoco
 import numpy as np
 
@@ -28,8 +30,8 @@ class RgbdRenderer:
     def bind(self, model: mujoco.MjModel) -> None:
         if model.vis.global_.offwidth < self.width or model.vis.global_.offheight < self.height:
             raise ValueError(
-                f"The model's offscreen buffer ({model.vis.global_.offwidth}x{model.vis.global_.offheight}) is "
-                f"smaller than the requested image ({self.width}x{self.height}); raise <visual><global "
+                f"The model's offscreen buffer ({model.vis.global_.offwidth}x{model.vis.global_.offheight}) "
+                f"is smaller than the requested image ({self.width}x{self.height}); raise <visual><global "
                 "offwidth/offheight> in the scene."
             )
         self._gl.make_current()
@@ -44,7 +46,9 @@ class RgbdRenderer:
         for flag in (flags.mjRND_SHADOW, flags.mjRND_REFLECTION, flags.mjRND_SKYBOX):
             self._scene.flags[flag] = False
 
-    def render(self, data: mujoco.MjData, camera: str, depth: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    def render(
+        self, data: mujoco.MjData, camera: str, depth: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """RGB uint8 (H, W, 3) and, if asked, depth float32 (H, W) in metres along the optical axis."""
         if self._model is None:
             raise RuntimeError("RgbdRenderer.render called before bind(model).")
@@ -82,7 +86,5 @@ class RgbdRenderer:
         self._model = None
 
     def __del__(self):
-        try:
+        with contextlib.suppress(Exception):  # interpreter shutdown: the GL library may already be gone
             self.close()
-        except Exception:  # interpreter shutdown: the GL library may already be gone
-            pass

@@ -13,8 +13,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .robots import get_robot_spec
-from .robots.menagerie import attach_robot
+from lerobot_a0.camera import look_at_xyaxes
+from lerobot_a0.robots import get_robot_spec
+from lerobot_a0.robots.menagerie import attach_robot
 
 CAMERA_NAME = "front"
 TABLE_TOP_Z = 0.0  # the robot base stands on the table top at the world origin
@@ -82,12 +83,7 @@ class CameraPlacement:
     fovy: float = 48.0  # degrees, vertical
 
     def xyaxes(self) -> np.ndarray:
-        forward = np.asarray(self.target, dtype=float) - np.asarray(self.position, dtype=float)
-        forward /= np.linalg.norm(forward)
-        right = np.cross(forward, [0.0, 0.0, 1.0])
-        right /= np.linalg.norm(right)
-        up = np.cross(right, forward)
-        return np.concatenate([right, up])
+        return look_at_xyaxes(self.position, self.target)
 
 
 DEFAULT_CAMERA = CameraPlacement()

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robots import RobotSpec
+from lerobot_a0.robots import RobotSpec
+
 from .base import LayoutError, TabletopTask, TaskOracle
 from .open_drawer import OpenDrawer
 from .place_object import PlaceObject
@@ -50,6 +51,12 @@ def make_task(name: str, rng: np.random.Generator, robot: RobotSpec, **options) 
 
 
 __all__ = [
-    "MAX_SCENE_DRAWS", "TASKS", "LayoutError", "TabletopTask", "TaskOracle", "available_tasks", "make_task",
+    "MAX_SCENE_DRAWS",
+    "TASKS",
+    "LayoutError",
+    "TabletopTask",
+    "TaskOracle",
+    "available_tasks",
+    "make_task",
     "resolve_tasks",
 ]

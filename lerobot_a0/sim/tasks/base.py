@@ -17,11 +17,12 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
-from ..robots import RobotSpec
+from lerobot_a0.robots import RobotSpec
+
 from ..scene import SCENE_CONAFFINITY, SCENE_CONTYPE
 
 # Named colours for objects; every scene uses each colour at most once so instructions are unambiguous.
-COLOURS: dict[str, tuple[float, float, float, float]] = {
+COLORS: dict[str, tuple[float, float, float, float]] = {
     "red": (0.85, 0.12, 0.12, 1.0),
     "green": (0.15, 0.65, 0.2, 1.0),
     "blue": (0.12, 0.3, 0.85, 1.0),
@@ -106,9 +107,9 @@ def sample_layout(
     `LayoutError` if this draw's obstacles left no room in ``attempts`` tries."""
     _check_room(radii, x_range, y_range, gap)
     for _ in range(attempts):
-        centres = _try_layout(rng, radii, x_range, y_range, gap, obstacles)
-        if centres is not None:
-            return centres
+        centers = _try_layout(rng, radii, x_range, y_range, gap, obstacles)
+        if centers is not None:
+            return centers
     raise LayoutError(
         f"Could not place {len(radii)} objects without overlap in x={x_range}, y={y_range} clear of "
         f"{len(obstacles)} obstacles in {attempts} tries."
@@ -120,13 +121,13 @@ def _try_layout(rng, radii, x_range, y_range, gap, obstacles) -> list[np.ndarray
     placed: list[tuple[np.ndarray, float]] = list(obstacles)
     for radius in radii:
         for _ in range(50):
-            centre = np.array([rng.uniform(*x_range), rng.uniform(*y_range)])
-            if all(np.linalg.norm(centre - c) >= radius + r + gap for c, r in placed):
-                placed.append((centre, radius))
+            center = np.array([rng.uniform(*x_range), rng.uniform(*y_range)])
+            if all(np.linalg.norm(center - c) >= radius + r + gap for c, r in placed):
+                placed.append((center, radius))
                 break
         else:
             return None
-    return [centre for centre, _ in placed[len(obstacles) :]]
+    return [center for center, _ in placed[len(obstacles) :]]
 
 
 def _check_room(radii, x_range, y_range, gap) -> None:
@@ -163,7 +164,7 @@ class TableObject:
     name: str  # e.g. "red block"
     body: str  # MuJoCo body name
     shape: str  # "block" | "cylinder"
-    colour: str
+    color: str
     half_width: float  # half of the footprint (box half extent / cylinder radius)
     half_height: float
     xy: np.ndarray
@@ -185,18 +186,24 @@ class TableObject:
             else [self.half_width, self.half_height]
         )
         add_geom(
-            body, kind, size, name=f"{self.body}_geom", rgba=list(COLOURS[self.colour]), mass=0.06,
-            friction=[1.0, 0.01, 0.001], condim=4,
+            body,
+            kind,
+            size,
+            name=f"{self.body}_geom",
+            rgba=list(COLORS[self.color]),
+            mass=0.06,
+            friction=[1.0, 0.01, 0.001],
+            condim=4,
         )
 
 
-def random_object(rng: np.random.Generator, body: str, colour: str, xy=None) -> TableObject:
+def random_object(rng: np.random.Generator, body: str, color: str, xy=None) -> TableObject:
     shape = str(rng.choice(["block", "cylinder"]))
     return TableObject(
-        name=f"{colour} {shape}",
+        name=f"{color} {shape}",
         body=body,
         shape=shape,
-        colour=colour,
+        color=color,
         half_width=float(rng.uniform(0.017, 0.022)),
         half_height=float(rng.uniform(0.022, 0.03)),
         xy=np.zeros(2) if xy is None else np.asarray(xy, dtype=float),
@@ -242,7 +249,7 @@ class TabletopTask(ABC):
         """Resolve ids in the compiled model and reset per-episode bookkeeping."""
         self._gripper_geoms = gripper_geoms(model, self.robot)
 
-    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:  # noqa: B027  (optional hook)
         """Bookkeeping after each physics step (default: nothing)."""
 
     @abstractmethod
@@ -257,11 +264,11 @@ class TabletopTask(ABC):
 
 
 def distractor_objects(
-    rng: np.random.Generator, colours: list[str], count: int, obstacles: list[tuple[np.ndarray, float]]
+    rng: np.random.Generator, colors: list[str], count: int, obstacles: list[tuple[np.ndarray, float]]
 ) -> list[TableObject]:
     """``count`` small objects placed clear of the task's own elements."""
-    objects = [random_object(rng, f"distractor{i}", colour) for i, colour in enumerate(colours[:count])]
-    centres = sample_layout(rng, [o.footprint_radius for o in objects], gap=0.03, obstacles=obstacles)
-    for obj, centre in zip(objects, centres, strict=True):
-        obj.xy = centre
+    objects = [random_object(rng, f"distractor{i}", color) for i, color in enumerate(colors[:count])]
+    centers = sample_layout(rng, [o.footprint_radius for o in objects], gap=0.03, obstacles=obstacles)
+    for obj, center in zip(objects, centers, strict=True):
+        obj.xy = center
     return objects

@@ -5,9 +5,19 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..robots import RobotSpec
-from .base import COLOURS, TabletopTask, TaskOracle, add_geom, body_geoms, in_contact, random_object, sample_layout
-from .base import wrap_half_pi
+from lerobot_a0.robots import RobotSpec
+
+from .base import (
+    COLORS,
+    TabletopTask,
+    TaskOracle,
+    add_geom,
+    body_geoms,
+    in_contact,
+    random_object,
+    sample_layout,
+    wrap_half_pi,
+)
 
 PLATE_RADIUS = 0.075
 PLATE_HALF_HEIGHT = 0.005
@@ -28,26 +38,41 @@ class PlaceObject(TabletopTask):
 
     def __init__(self, rng: np.random.Generator, robot: RobotSpec, num_distractors: tuple[int, int] = (1, 2)):
         super().__init__(rng, robot)
-        colours = list(rng.permutation(list(COLOURS)))
+        colors = list(rng.permutation(list(COLORS)))
         count = 1 + int(rng.integers(num_distractors[0], num_distractors[1] + 1))
-        self.objects = [random_object(rng, "target" if i == 0 else f"object{i}", colours[i]) for i in range(count)]
+        self.objects = [
+            random_object(rng, "target" if i == 0 else f"object{i}", colors[i]) for i in range(count)
+        ]
         plate_and_objects = sample_layout(
             rng, [PLATE_RADIUS + 0.01] + [o.footprint_radius for o in self.objects], gap=0.03
         )
         self.plate_xy = plate_and_objects[0]
-        for obj, centre in zip(self.objects, plate_and_objects[1:], strict=True):
-            obj.xy = centre
+        for obj, center in zip(self.objects, plate_and_objects[1:], strict=True):
+            obj.xy = center
         self.plate_rgba = [0.92, 0.92, 0.88, 1.0] if rng.random() < 0.5 else [0.75, 0.85, 0.95, 1.0]
         self.target = self.objects[0]
         self.instruction = self.phrase(rng, object=self.target.name)
 
     def build(self, spec: mujoco.MjSpec) -> None:
         plate = spec.worldbody.add_body(name="plate", pos=[*self.plate_xy, 0.0])
-        add_geom(plate, "cylinder", [PLATE_RADIUS, PLATE_HALF_HEIGHT], [0, 0, PLATE_HALF_HEIGHT], name="plate_geom",
-                 rgba=self.plate_rgba)
+        add_geom(
+            plate,
+            "cylinder",
+            [PLATE_RADIUS, PLATE_HALF_HEIGHT],
+            [0, 0, PLATE_HALF_HEIGHT],
+            name="plate_geom",
+            rgba=self.plate_rgba,
+        )
         # A rim that reads as a plate in the image; visual only so objects slide on freely.
-        add_geom(plate, "cylinder", [PLATE_RADIUS * 0.8, 0.0004], [0, 0, 2 * PLATE_HALF_HEIGHT + 0.0004],
-                 rgba=[0.8 * c for c in self.plate_rgba[:3]] + [1.0], contype=0, conaffinity=0)
+        add_geom(
+            plate,
+            "cylinder",
+            [PLATE_RADIUS * 0.8, 0.0004],
+            [0, 0, 2 * PLATE_HALF_HEIGHT + 0.0004],
+            rgba=[0.8 * c for c in self.plate_rgba[:3]] + [1.0],
+            contype=0,
+            conaffinity=0,
+        )
         for obj in self.objects:
             obj.build(spec)
 
@@ -74,9 +99,9 @@ class PlaceObject(TabletopTask):
         return {"distance_to_plate": float(np.linalg.norm(data.xpos[self._target_body][:2] - self.plate_xy))}
 
     def oracle(self, model: mujoco.MjModel, data: mujoco.MjData) -> TaskOracle:
-        centre = data.xpos[self._target_body].copy()
+        center = data.xpos[self._target_body].copy()
         rotation = data.xmat[self._target_body].reshape(3, 3)
-        top = centre + np.array([0.0, 0.0, self.target.half_height])
+        top = center + np.array([0.0, 0.0, self.target.half_height])
         lifted = top + np.array([0.0, 0.0, LIFT_HEIGHT])
         placed = np.array([*self.plate_xy, self.plate_top + 2 * self.target.half_height + RELEASE_CLEARANCE])
         above_plate = np.array([*self.plate_xy, lifted[2]])
@@ -90,7 +115,7 @@ class PlaceObject(TabletopTask):
             interaction="grasp",
             contact_point=top,
             object_path=path,
-            grasp_point=centre,
+            grasp_point=center,
             grasp_yaw=wrap_half_pi(yaw),
             release_at_end=True,
             target_name=self.target.name,

@@ -10,9 +10,19 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..robots import RobotSpec
-from .base import COLOURS, TabletopTask, TaskOracle, add_geom, distractor_objects, sample_layout, wrap_half_pi
-from .base import yaw_matrix, yaw_quat
+from lerobot_a0.robots import RobotSpec
+
+from .base import (
+    COLORS,
+    TabletopTask,
+    TaskOracle,
+    add_geom,
+    distractor_objects,
+    sample_layout,
+    wrap_half_pi,
+    yaw_matrix,
+    yaw_quat,
+)
 
 BOARD_HALF = (0.1, 0.13, 0.004)
 MARK_RADIUS = 0.01
@@ -29,31 +39,33 @@ PRESS_DEPTH = 0.002  # the oracle path pushes the eraser this far into the board
 class WipeBoard(TabletopTask):
     name = "wipe_board"
     phrasings = (
-        "wipe the marks off the board with the {colour} eraser",
-        "use the {colour} eraser to clean the board",
-        "erase the marks on the board with the {colour} eraser",
-        "wipe the board clean using the {colour} eraser",
+        "wipe the marks off the board with the {color} eraser",
+        "use the {color} eraser to clean the board",
+        "erase the marks on the board with the {color} eraser",
+        "wipe the board clean using the {color} eraser",
     )
 
     def __init__(self, rng: np.random.Generator, robot: RobotSpec, num_distractors: tuple[int, int] = (0, 1)):
         super().__init__(rng, robot)
-        colours = list(rng.permutation(list(COLOURS)))
-        self.colour = colours[0]
+        colors = list(rng.permutation(list(COLORS)))
+        self.color = colors[0]
         self.board_yaw = float(rng.uniform(-0.3, 0.3))
         board_radius = float(np.hypot(*BOARD_HALF[:2]))
         eraser_radius = float(np.hypot(*ERASER_HALF[:2]))
         (self.board_xy,) = sample_layout(rng, [board_radius], x_range=(0.44, 0.56), y_range=(-0.12, 0.12))
-        (self.eraser_xy,) = sample_layout(rng, [eraser_radius], gap=0.03, obstacles=[(self.board_xy, board_radius)])
+        (self.eraser_xy,) = sample_layout(
+            rng, [eraser_radius], gap=0.03, obstacles=[(self.board_xy, board_radius)]
+        )
         self.eraser_yaw = float(rng.uniform(-np.pi, np.pi))
-        region_centre = np.array([rng.uniform(-0.03, 0.03), rng.uniform(-0.04, 0.04)])
+        region_center = np.array([rng.uniform(-0.03, 0.03), rng.uniform(-0.04, 0.04)])
         count = int(rng.integers(NUM_MARKS[0], NUM_MARKS[1] + 1))
-        self.marks_local = region_centre + rng.uniform(-1, 1, size=(count, 2)) * np.array(MARK_REGION_HALF)
+        self.marks_local = region_center + rng.uniform(-1, 1, size=(count, 2)) * np.array(MARK_REGION_HALF)
         self.mark_shade = float(rng.uniform(0.05, 0.3))
         obstacles = [(self.board_xy, board_radius), (self.eraser_xy, eraser_radius)]
         self.distractors = distractor_objects(
-            rng, colours[1:], int(rng.integers(num_distractors[0], num_distractors[1] + 1)), obstacles
+            rng, colors[1:], int(rng.integers(num_distractors[0], num_distractors[1] + 1)), obstacles
         )
-        self.instruction = self.phrase(rng, colour=self.colour)
+        self.instruction = self.phrase(rng, color=self.color)
 
     @property
     def board_top(self) -> float:
@@ -64,26 +76,61 @@ class WipeBoard(TabletopTask):
         return self.board_xy + self.marks_local @ yaw_matrix(self.board_yaw).T
 
     def build(self, spec: mujoco.MjSpec) -> None:
-        board = spec.worldbody.add_body(name="board", pos=[*self.board_xy, 0.0], quat=yaw_quat(self.board_yaw))
-        add_geom(board, "box", BOARD_HALF, [0, 0, BOARD_HALF[2]], name="board_geom", rgba=[0.96, 0.96, 0.96, 1.0],
-                 friction=[0.3, 0.005, 0.0001])
+        board = spec.worldbody.add_body(
+            name="board", pos=[*self.board_xy, 0.0], quat=yaw_quat(self.board_yaw)
+        )
+        add_geom(
+            board,
+            "box",
+            BOARD_HALF,
+            [0, 0, BOARD_HALF[2]],
+            name="board_geom",
+            rgba=[0.96, 0.96, 0.96, 1.0],
+            friction=[0.3, 0.005, 0.0001],
+        )
         frame_rgba = [0.55, 0.55, 0.58, 1.0]
         for sx, sy, hx, hy in ((1, 0, 0.006, BOARD_HALF[1]), (0, 1, BOARD_HALF[0], 0.006)):
             for sign in (-1, 1):
                 pos = [sign * sx * BOARD_HALF[0], sign * sy * BOARD_HALF[1], 2 * BOARD_HALF[2] + 0.0005]
                 add_geom(board, "box", [hx, hy, 0.0005], pos, rgba=frame_rgba, contype=0, conaffinity=0)
         for k, (x, y) in enumerate(self.marks_local):
-            add_geom(board, "cylinder", [MARK_RADIUS, 0.0004], [x, y, self.board_top + 0.0004], name=f"mark{k}",
-                     rgba=[self.mark_shade] * 3 + [1.0], contype=0, conaffinity=0)
+            add_geom(
+                board,
+                "cylinder",
+                [MARK_RADIUS, 0.0004],
+                [x, y, self.board_top + 0.0004],
+                name=f"mark{k}",
+                rgba=[self.mark_shade] * 3 + [1.0],
+                contype=0,
+                conaffinity=0,
+            )
 
-        eraser = spec.worldbody.add_body(name="eraser", pos=[*self.eraser_xy, ERASER_HALF[2]],
-                                         quat=yaw_quat(self.eraser_yaw))
+        eraser = spec.worldbody.add_body(
+            name="eraser", pos=[*self.eraser_xy, ERASER_HALF[2]], quat=yaw_quat(self.eraser_yaw)
+        )
         eraser.add_freejoint(name="eraser_free")
         grip = ERASER_HALF[2] - FELT_HALF_HEIGHT
-        add_geom(eraser, "box", [ERASER_HALF[0], ERASER_HALF[1], grip], [0, 0, FELT_HALF_HEIGHT], name="eraser_grip",
-                 rgba=list(COLOURS[self.colour]), mass=0.05, friction=[1.0, 0.01, 0.001], condim=4)
-        add_geom(eraser, "box", [ERASER_HALF[0], ERASER_HALF[1], FELT_HALF_HEIGHT], [0, 0, -grip],
-                 name="eraser_felt", rgba=[0.25, 0.25, 0.27, 1.0], mass=0.01, friction=[0.3, 0.005, 0.0001])
+        add_geom(
+            eraser,
+            "box",
+            [ERASER_HALF[0], ERASER_HALF[1], grip],
+            [0, 0, FELT_HALF_HEIGHT],
+            name="eraser_grip",
+            rgba=list(COLORS[self.color]),
+            mass=0.05,
+            friction=[1.0, 0.01, 0.001],
+            condim=4,
+        )
+        add_geom(
+            eraser,
+            "box",
+            [ERASER_HALF[0], ERASER_HALF[1], FELT_HALF_HEIGHT],
+            [0, 0, -grip],
+            name="eraser_felt",
+            rgba=[0.25, 0.25, 0.27, 1.0],
+            mass=0.01,
+            friction=[0.3, 0.005, 0.0001],
+        )
         for obj in self.distractors:
             obj.build(spec)
 
@@ -119,9 +166,9 @@ class WipeBoard(TabletopTask):
         return {"wiped_share": self.wiped_share()}
 
     def oracle(self, model: mujoco.MjModel, data: mujoco.MjData) -> TaskOracle:
-        centre = data.xpos[self._eraser].copy()
+        center = data.xpos[self._eraser].copy()
         rotation = data.xmat[self._eraser].reshape(3, 3)
-        top = centre + np.array([0.0, 0.0, ERASER_HALF[2]])
+        top = center + np.array([0.0, 0.0, ERASER_HALF[2]])
         lifted = top + np.array([0.0, 0.0, LIFT_HEIGHT])
         wipe_z = self.board_top + 2 * ERASER_HALF[2] - PRESS_DEPTH
         strokes = self._zig_zag(rotation)
@@ -133,10 +180,10 @@ class WipeBoard(TabletopTask):
             interaction="grasp",
             contact_point=top,
             object_path=np.stack(path),
-            grasp_point=centre,
+            grasp_point=center,
             grasp_yaw=wrap_half_pi(eraser_yaw + np.pi / 2),  # close across the narrow side
             release_at_end=True,
-            target_name=f"{self.colour} eraser",
+            target_name=f"{self.color} eraser",
             target_body="eraser",
         )
 

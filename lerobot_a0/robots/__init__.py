@@ -1,6 +1,7 @@
 """The two arms of the A0 benchmark, as MJCF built from the manufacturers' published kinematics.
 
-Frame conventions (shared by both robots, relied on by the planner):
+The planner, the simulator and real-robot drivers all read a robot from here; this package imports
+none of them. Frame conventions (shared by both robots, relied on by the planner):
 
 * The robot base frame is the world frame: every scene attaches the robot at the world origin,
   x pointing forward over the table, z up.
@@ -20,7 +21,7 @@ mujoco_menagerie checkout named by this variable supplies the arm instead of the
 (`robots.menagerie`: names are prefixed ``<robot>_``, the helper sites, palm box and, for the Gen3,
 the built-in gripper are added with MjSpec). Unset, the built-in models load, offline, as always.
 Tested against a stand-in with menagerie's layout and names (primitive shapes), not against a
-real checkout with its meshes (see docs/sim.md).
+real checkout with its meshes (see docs/robots.md).
 """
 
 from __future__ import annotations
@@ -32,10 +33,14 @@ from pathlib import Path
 import numpy as np
 
 from .kinova_gen3 import kinova_gen3_description
-from .menagerie import ROBOT_SOURCES, resolve_source
+from .menagerie import ROBOT_SOURCES, menagerie_spec_fields, resolve_source, robot_alone
 from .mjcf import ArmDescription, actuator_name, arm_mjcf, arm_mjcf_sections, joint_name
+from .panda import panda_description
 
-_DESCRIPTIONS = {"panda": "Franka Emika Panda + Franka Hand", "kinova_gen3": "Kinova Gen3 7-DoF + 2F-85-like gripper"}
+_DESCRIPTIONS = {
+    "panda": "Franka Emika Panda + Franka Hand",
+    "kinova_gen3": "Kinova Gen3 7-DoF + 2F-85-like gripper",
+}
 
 
 @dataclass(frozen=True)
@@ -82,8 +87,6 @@ class RobotSpec:
         import mujoco
 
         if self.source == "menagerie":
-            from .menagerie import robot_alone
-
             return robot_alone(self.name, Path(self.model_file)).compile()
         return mujoco.MjModel.from_xml_string(self.mjcf())
 
@@ -100,14 +103,13 @@ class RobotSpec:
     def _require_builtin(self, what: str) -> None:
         if self.source != "builtin":
             raise ValueError(
-                f"{what} exists for the built-in {self.name} model only; this one comes from mujoco_menagerie "
-                f"({self.model_file}): use model(), or scene.scene_spec(), which attach it with MjSpec."
+                f"{what} exists for the built-in {self.name} model only; this one comes from "
+                f"mujoco_menagerie ({self.model_file}): use model(), or scene.scene_spec(), which attach it "
+                "with MjSpec."
             )
 
 
 def _arm_description(name: str) -> ArmDescription:
-    from .panda import panda_description
-
     builders = {"panda": panda_description, "kinova_gen3": kinova_gen3_description}
     if name not in builders:
         raise ValueError(f"Unknown robot {name!r}; choose one of {available_robots()}.")
@@ -131,8 +133,6 @@ def get_robot_spec(name: str, source: str = "auto") -> RobotSpec:
 
 @cache
 def _menagerie_spec(name: str, path: str, mtime_ns: int) -> RobotSpec:
-    from .menagerie import menagerie_spec_fields
-
     return RobotSpec(**menagerie_spec_fields(name, Path(path)))
 
 

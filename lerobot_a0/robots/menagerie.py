@@ -93,8 +93,8 @@ def resolve_source(name: str, source: str = "auto") -> tuple[str, Path | None]:
     if not root:
         if source == "menagerie":
             raise ValueError(
-                f"robot_source='menagerie' needs {ENV_VAR} pointing at a mujoco_menagerie checkout (one that holds "
-                f"{relative}); set it, or use robot_source='builtin' for the built-in model."
+                f"robot_source='menagerie' needs {ENV_VAR} pointing at a mujoco_menagerie checkout (one that "
+                f"holds {relative}); set it, or use robot_source='builtin' for the built-in model."
             )
         return "builtin", None
     path = Path(root).expanduser() / relative
@@ -129,7 +129,9 @@ def _check_names(child: mujoco.MjSpec, name: str, path: Path) -> None:
     else:
         sites.append(GEN3_TOOL_SITE)
     missing = [n for n in bodies if child.body(n) is None] + [n for n in joints if child.joint(n) is None]
-    missing += [n for n in actuators if child.actuator(n) is None] + [n for n in sites if child.site(n) is None]
+    missing += [n for n in actuators if child.actuator(n) is None] + [
+        n for n in sites if child.site(n) is None
+    ]
     if missing:
         raise ValueError(
             f"{path} does not name {missing} as mujoco_menagerie's {arm.file} does; point {ENV_VAR} at an "
@@ -151,7 +153,9 @@ def attach_robot(scene: mujoco.MjSpec, name: str, path: Path) -> None:
     for key in list(child.keys):  # menagerie's keyframes know only the robot's qpos, not the scene's objects
         child.delete(key)
     for field in (f for f in dir(child.option) if not f.startswith("_")):
-        setattr(child.option, field, getattr(scene.option, field))  # the scene's options win; no conflict warnings
+        setattr(
+            child.option, field, getattr(scene.option, field)
+        )  # the scene's options win; no conflict warnings
     for body in child.bodies:
         body.gravcomp = 1.0
     for joint in child.joints:
@@ -168,12 +172,25 @@ def attach_robot(scene: mujoco.MjSpec, name: str, path: Path) -> None:
         # Franka's flange frame: the hand's origin, turned back by the hand's -pi/4 mount.
         hand.add_site(name="flange", quat=_quat(gripper.mount[:3, :3].T), group=HELPER_SITE_GROUP)
         tcp = tcp_frame(gripper)
-        hand.add_site(name="tcp", pos=tcp[:3, 3], quat=_quat(tcp[:3, :3]), size=[0.005, 0, 0],
-                      group=HELPER_SITE_GROUP, rgba=[1, 0, 0, 1])
+        hand.add_site(
+            name="tcp",
+            pos=tcp[:3, 3],
+            quat=_quat(tcp[:3, :3]),
+            size=[0.005, 0, 0],
+            group=HELPER_SITE_GROUP,
+            rgba=[1, 0, 0, 1],
+        )
         half = np.array(gripper.palm_half_size)
-        hand.add_geom(name="palm", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
-                      pos=[0.0, 0.0, gripper.finger_base - half[2]], contype=0, conaffinity=0,
-                      group=HELPER_SITE_GROUP, mass=0.0)  # for the planner only: hidden, no contacts
+        hand.add_geom(
+            name="palm",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=half,
+            pos=[0.0, 0.0, gripper.finger_base - half[2]],
+            contype=0,
+            conaffinity=0,
+            group=HELPER_SITE_GROUP,
+            mass=0.0,
+        )  # for the planner only: hidden, no contacts
     else:
         tool = child.site(GEN3_TOOL_SITE)
         tool.parent.add_site(name="flange", pos=tool.pos, quat=tool.quat, group=HELPER_SITE_GROUP)
@@ -209,8 +226,15 @@ def robot_alone(name: str, path: Path) -> mujoco.MjSpec:
     return spec
 
 
-def _solve_home(name: str, model: mujoco.MjModel, qpos_ids: np.ndarray, dof_ids: np.ndarray, tcp: int,
-                seed: np.ndarray, limits: np.ndarray) -> np.ndarray:
+def _solve_home(
+    name: str,
+    model: mujoco.MjModel,
+    qpos_ids: np.ndarray,
+    dof_ids: np.ndarray,
+    tcp: int,
+    seed: np.ndarray,
+    limits: np.ndarray,
+) -> np.ndarray:
     """Damped least squares to the home TCP pose (pointing down, fingers closing along world y)."""
     import mujoco
 
@@ -223,7 +247,9 @@ def _solve_home(name: str, model: mujoco.MjModel, qpos_ids: np.ndarray, dof_ids:
     jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     for _ in range(200):
         rotation = data.site_xmat[tcp].reshape(3, 3)
-        error = np.concatenate([HOME_TCP - data.site_xpos[tcp], 0.5 * np.cross(rotation, target, axis=0).sum(axis=1)])
+        error = np.concatenate(
+            [HOME_TCP - data.site_xpos[tcp], 0.5 * np.cross(rotation, target, axis=0).sum(axis=1)]
+        )
         if np.linalg.norm(error[:3]) < 1e-5 and np.linalg.norm(error[3:]) < 1e-5:
             return q
         mujoco.mj_jacSite(model, data, jacp, jacr, tcp)
@@ -252,28 +278,28 @@ def menagerie_spec_fields(name: str, path: Path) -> dict:
         fingers = tuple(f"{name}_{j}" for j in PANDA_HAND["fingers"])
         finger_open = float(model.joint(fingers[0]).range[1])  # each finger's travel, open end
         low, high = model.actuator(f"{name}_{PANDA_HAND['actuator']}").ctrlrange
-        gripper = dict(
-            gripper_actuator=f"{name}_{PANDA_HAND['actuator']}",
-            gripper_joints=fingers,
-            gripper_open=float(high),  # 255: the fingers' mean position target scales with ctrl
-            gripper_closed=float(low),
-            max_opening=2 * finger_open,
-            finger_open_position=finger_open,
-            finger_closing_sign=-1.0,  # menagerie's finger joints measure opening, not closure
-            hand_body=f"{name}_{PANDA_HAND['hand']}",
-            description="Franka Emika Panda + Franka Hand (mujoco_menagerie)",
-        )
+        gripper = {
+            "gripper_actuator": f"{name}_{PANDA_HAND['actuator']}",
+            "gripper_joints": fingers,
+            "gripper_open": float(high),  # 255: the fingers' mean position target scales with ctrl
+            "gripper_closed": float(low),
+            "max_opening": 2 * finger_open,
+            "finger_open_position": finger_open,
+            "finger_closing_sign": -1.0,  # menagerie's finger joints measure opening, not closure
+            "hand_body": f"{name}_{PANDA_HAND['hand']}",
+            "description": "Franka Emika Panda + Franka Hand (mujoco_menagerie)",
+        }
     else:
         builtin, seed, velocity = kinova_gen3_description(), GEN3_HOME, GEN3_VELOCITY_LIMITS
-        gripper = dict(
-            gripper_actuator=f"{name}_gripper",
-            gripper_joints=(f"{name}_finger_left", f"{name}_finger_right"),
-            gripper_open=0.0,
-            gripper_closed=1.0,
-            max_opening=builtin.gripper.max_opening,
-            hand_body=f"{name}_hand",
-            description="Kinova Gen3 7-DoF (mujoco_menagerie) + the built-in 2F-85-like gripper",
-        )
+        gripper = {
+            "gripper_actuator": f"{name}_gripper",
+            "gripper_joints": (f"{name}_finger_left", f"{name}_finger_right"),
+            "gripper_open": 0.0,
+            "gripper_closed": 1.0,
+            "max_opening": builtin.gripper.max_opening,
+            "hand_body": f"{name}_hand",
+            "description": "Kinova Gen3 7-DoF (mujoco_menagerie) + the built-in 2F-85-like gripper",
+        }
     home = _solve_home(name, model, qpos_ids, dof_ids, model.site(f"{name}_tcp").id, seed, limits)
     return dict(
         name=name,

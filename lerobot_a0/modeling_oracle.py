@@ -8,8 +8,8 @@ import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
-from .base import make_planner
 from .configuration_oracle import A0OracleConfig
+from .planner import make_planner
 
 
 class A0OraclePolicy(PreTrainedPolicy):
@@ -39,8 +39,8 @@ class A0OraclePolicy(PreTrainedPolicy):
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         if self.config.waypoints_key not in batch:
             raise KeyError(
-                f"{self.config.waypoints_key} is missing from the observation; the a0_oracle policy needs the "
-                "a0_tabletop_oracle env (--env.type=a0_tabletop_oracle)."
+                f"{self.config.waypoints_key} is missing from the observation; the a0_oracle policy needs "
+                "the a0_tabletop_oracle env (--env.type=a0_tabletop_oracle)."
             )
         return self.planner.plan(batch[self.config.waypoints_key], batch)
 

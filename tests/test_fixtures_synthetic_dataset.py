@@ -6,8 +6,8 @@ import hashlib
 import numpy as np
 import pytest
 
-import lerobot_a0.data.fixtures as fixtures
-from lerobot_a0.data.fixtures import synthetic_episode
+import lerobot_a0.fixtures.synthetic_dataset as synthetic_dataset
+from lerobot_a0.fixtures.synthetic_dataset import synthetic_episode
 
 # sha1 of (instruction, frames, waypoints, masks) of the first episodes of seed 0, default settings,
 # recorded before the crowded-distractor fallback was added.
@@ -38,16 +38,16 @@ def test_default_episodes_are_unchanged():
 def test_crowded_distractors_stay_clear_of_the_path(monkeypatch):
     placed = []
 
-    def recording(rng, track, others, radius, size, place=fixtures._place_distractor):
-        centre = place(rng, track, others, radius, size)
-        placed.append((centre, track, list(others), radius))
-        return centre
+    def recording(rng, track, others, radius, size, place=synthetic_dataset._place_distractor):
+        center = place(rng, track, others, radius, size)
+        placed.append((center, track, list(others), radius))
+        return center
 
-    monkeypatch.setattr(fixtures, "_place_distractor", recording)
+    monkeypatch.setattr(synthetic_dataset, "_place_distractor", recording)
     synthetic_episode(np.random.default_rng(CROWDED_SEED), num_distractors=5)
     assert len(placed) == 5
-    for centre, track, others, radius in placed:
-        assert fixtures._clearance(centre[None], track, others)[0] > 3 * radius
+    for center, track, others, radius in placed:
+        assert synthetic_dataset._clearance(center[None], track, others)[0] > 3 * radius
 
 
 class _OnThePath:
@@ -64,12 +64,12 @@ class _OnThePath:
 def test_fallback_takes_the_clearest_pixel_and_draws_nothing_more():
     track = np.array([[20.0, 20.0], [30.0, 30.0]])
     rng = _OnThePath(track[0])
-    centre = fixtures._place_distractor(rng, track, [], radius=3.0, size=64)
+    center = synthetic_dataset._place_distractor(rng, track, [], radius=3.0, size=64)
     assert rng.calls == 50
-    assert fixtures._clearance(centre[None], track, [])[0] > 9.0
+    assert synthetic_dataset._clearance(center[None], track, [])[0] > 9.0
 
 
 def test_no_room_for_a_distractor_is_a_clear_error():
     track = np.array([[32.0, 32.0]])
     with pytest.raises(ValueError, match="No room for distractor 1 .* 64px image"):
-        fixtures._place_distractor(_OnThePath(track[0]), track, [], radius=20.0, size=64)
+        synthetic_dataset._place_distractor(_OnThePath(track[0]), track, [], radius=20.0, size=64)

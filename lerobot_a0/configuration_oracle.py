@@ -18,9 +18,8 @@ from lerobot.configs.policies import PreTrainedConfig
 from lerobot.configs.types import NormalizationMode
 from lerobot.optim.optimizers import AdamWConfig
 
-from ..configuration_a0 import identity_normalization
-
-ORACLE_WAYPOINTS_KEY = "observation.oracle_waypoints"
+from .configuration_a0 import identity_normalization
+from .data.contract import ORACLE_WAYPOINTS
 
 
 @PreTrainedConfig.register_subclass("a0_oracle")
@@ -30,7 +29,7 @@ class A0OracleConfig(PreTrainedConfig):
 
     planner: str = "action_execution"
     planner_kwargs: dict = field(default_factory=dict)
-    waypoints_key: str = ORACLE_WAYPOINTS_KEY
+    waypoints_key: str = ORACLE_WAYPOINTS
     # Everything raw: the planner reads joint states and calibration as the env gives them.
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=identity_normalization)
 
@@ -55,6 +54,7 @@ class A0OracleConfig(PreTrainedConfig):
     def validate_features(self) -> None:
         if self.input_features and self.waypoints_key not in self.input_features:
             raise ValueError(
-                f"The a0_oracle policy reads {self.waypoints_key} but the inputs are {sorted(self.input_features)}. "
-                "Evaluate it on --env.type=a0_tabletop_oracle, which adds the ground-truth waypoints."
+                f"The a0_oracle policy reads {self.waypoints_key} but the inputs are "
+                f"{sorted(self.input_features)}. Evaluate it on --env.type=a0_tabletop_oracle, which adds "
+                "the ground-truth waypoints."
             )

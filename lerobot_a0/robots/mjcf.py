@@ -140,9 +140,10 @@ def arm_mjcf_sections(arm: ArmDescription) -> dict[str, str]:
     grip_kp = 2.0 * g.grip_stiffness * stroke**2
     grip_force_limit = 2.0 * stroke * g.grip_force
     actuators = "\n".join(
-        f'        <position name="{actuator_name(n, i)}" joint="{joint_name(n, i)}" kp="{arm.kp[i - 1]:.10g}" '
-        f'kv="{arm.kv[i - 1]:.10g}" ctrlrange="{arm.joint_limits[i - 1][0]:.10g} {arm.joint_limits[i - 1][1]:.10g}" '
-        f'forcerange="{-arm.torque_limits[i - 1]:.10g} {arm.torque_limits[i - 1]:.10g}"/>'
+        f'        <position name="{actuator_name(n, i)}" joint="{joint_name(n, i)}" '
+        f'kp="{arm.kp[i - 1]:.10g}" kv="{arm.kv[i - 1]:.10g}" ctrlrange="{arm.joint_limits[i - 1][0]:.10g} '
+        f'{arm.joint_limits[i - 1][1]:.10g}" forcerange="{-arm.torque_limits[i - 1]:.10g} '
+        f'{arm.torque_limits[i - 1]:.10g}"/>'
         for i in range(1, 8)
     )
     return {
@@ -169,15 +170,18 @@ def arm_mjcf_sections(arm: ArmDescription) -> dict[str, str]:
         <joint joint1="{n}_finger_left" joint2="{n}_finger_right" solref="0.005 1"/>""",
         "actuator": f"""
 {actuators}
-        <position name="{n}_gripper" tendon="{n}_gripper_tendon" gear="{1.0 / stroke:.10g}" kp="{grip_kp:.10g}"
-                  ctrlrange="0 1" forcerange="{-grip_force_limit:.10g} {grip_force_limit:.10g}"/>""",
+        <position name="{n}_gripper" tendon="{n}_gripper_tendon" gear="{1.0 / stroke:.10g}"
+                  kp="{grip_kp:.10g}" ctrlrange="0 1"
+                  forcerange="{-grip_force_limit:.10g} {grip_force_limit:.10g}"/>""",
     }
 
 
 def arm_mjcf(arm: ArmDescription) -> str:
     """The robot alone as a self-contained MJCF document, root body ``<name>_base`` at the origin."""
     parts = arm_mjcf_sections(arm)
-    sections = "\n".join(f"    <{tag}>{parts[tag]}\n    </{tag}>" for tag in ("tendon", "equality", "actuator"))
+    sections = "\n".join(
+        f"    <{tag}>{parts[tag]}\n    </{tag}>" for tag in ("tendon", "equality", "actuator")
+    )
     return f"""<mujoco model={quoteattr(arm.name)}>
     <compiler angle="radian" autolimits="true"/>
     <default>{parts["default"]}
@@ -220,7 +224,11 @@ def _emit_gripper(arm: ArmDescription, emit_lines: list[str], depth: int, indent
         f'mass="{g.mass * (0.7 if coupling_half > 1e-3 else 1.0):.4g}" class="{n}_hand"/>',
         1,
     )
-    emit(f'<site name="{n}_tcp" {_pose_attrs(tcp_frame(g))} size="0.005" group="{HELPER_SITE_GROUP}" rgba="1 0 0 1"/>', 1)
+    emit(
+        f'<site name="{n}_tcp" {_pose_attrs(tcp_frame(g))} size="0.005" group="{HELPER_SITE_GROUP}" rgba="1 '
+        '0 0 1"/>',
+        1,
+    )
     closing = tcp_frame(g)[:3, 0]
     length = g.finger_tip - g.finger_base
     across = np.array([0.0, 1.0, 0.0]) if g.closing_axis == "x" else np.array([1.0, 0.0, 0.0])
