@@ -1,4 +1,4 @@
-"""Still-frame grounding of a0_tiny variants: with and without FiLM and the contact pointer.
+"""Still-frame grounding of a0_tiny variants: with and without FiLM and the waypoint pointer.
 
 Trains each variant for the same number of steps on a pointing set (`lerobot-a0-pointing`), in
 process with the policy's own `forward` (LeRobot's optimiser and scheduler presets of the config),
@@ -28,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {
     "cross-attention only (a0_tiny before)": {"conv_text_film": False, "contact_pointer": False},
     "+ FiLM": {"conv_text_film": True, "contact_pointer": False},
-    "+ FiLM + contact pointer (a0_tiny)": {"conv_text_film": True, "contact_pointer": True},
+    "+ FiLM + contact pointer": {"conv_text_film": True, "contact_pointer": True, "pointer_waypoints": 1},
+    "+ FiLM + a pointer per waypoint (a0_tiny)": {"conv_text_film": True, "contact_pointer": True},
 }
 
 

@@ -9,6 +9,10 @@
 Batches are LeRobot's: ``observation.images.<camera>`` float (B, 3, H, W) in [0, 1] (or
 (B, 2, 3, H, W) = [previous, current] from the trainer's observation delta indices), ``task`` a
 list of instructions, and for training ``observation.waypoints`` / ``observation.waypoints_mask``.
+
+How frames and waypoints meet the network follows ``config.convention``: the project's letterbox
+and [-1, 1] diffusion space, or the official A0 code's top-left padding, SigLIP preprocessing and
+[0, 1] waypoints (`lerobot_a0.model.official`, used by checkpoints from ``lerobot-a0-import``).
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from .model.diffusion import (
 from .model.factory import make_image_encoder, make_network, make_text_encoder
 from .model.geometry import Letterbox
 from .model.metrics import waypoint_mae_px
+from .model.official import OfficialFramePreprocessor, uniform_blank
 from .model.text import TextConditioner, mean_of_valid_tokens
 from .planner import make_planner
 
@@ -81,9 +86,23 @@ class A0Policy(PreTrainedPolicy):
         if channels != 3:
             raise ValueError(f"A0 reads RGB frames: {config.image_key} has {channels} channels, expected 3.")
         # A submodule if trainable (saved in checkpoints), else held frozen outside the module tree.
-        self.text = TextConditioner(text_encoder or make_text_encoder(config), config.text_cache_size)
+        self.text = TextConditioner(
+            text_encoder or make_text_encoder(config),
+            config.text_cache_size,
+            add_special_tokens=config.text_add_special_tokens,
+        )
         self.image_encoder = (
             image_encoder if image_encoder is not None else make_image_encoder(config, self.text.token_dim)
+        )
+        # The official convention: SigLIP's own preprocessing of top-left padded native frames.
+        self.official_frames = (
+            OfficialFramePreprocessor(
+                self.image_encoder.input_size,
+                getattr(self.image_encoder, "mean", (0.5, 0.5, 0.5)),
+                getattr(self.image_encoder, "std", (0.5, 0.5, 0.5)),
+            )
+            if config.convention == "official"
+            else None
         )
         self.model = make_network(
             config,
@@ -144,7 +163,7 @@ class A0Policy(PreTrainedPolicy):
             previous = self._drop_previous_frames(current, previous)
         conditions = self._conditioning(current, previous, texts)
 
-        clean = to_diffusion_space(self.letterbox.to_square(waypoints))
+        clean = self._to_model_space(waypoints)
         noise = torch.randn_like(clean)
         timesteps = torch.randint(0, self.config.num_train_timesteps, (len(clean),), device=clean.device)
         noisy = self.train_scheduler.add_noise(clean, noise, timesteps)
@@ -167,7 +186,7 @@ class A0Policy(PreTrainedPolicy):
 
         with torch.no_grad():
             estimate = predicted_clean_sample(self.train_scheduler, output.detach(), noisy, timesteps)
-            estimate_uv = self.letterbox.from_square(from_diffusion_space(estimate)).clamp(0.0, 1.0)
+            estimate_uv = self._from_model_space(estimate).clamp(0.0, 1.0)
             _, height, width = self.config.image_shape
             mae, first_mae = waypoint_mae_px(estimate_uv, waypoints, mask, width, height)
         metrics = {
@@ -221,7 +240,7 @@ class A0Policy(PreTrainedPolicy):
         points = sample(
             self.sample_scheduler, denoise, noise.to(image_tokens.device), self.config.num_inference_steps
         )
-        return self.letterbox.from_square(from_diffusion_space(points)).clamp(0.0, 1.0)
+        return self._from_model_space(points).clamp(0.0, 1.0)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict, noise: Tensor | None = None) -> Tensor:
@@ -270,7 +289,7 @@ class A0Policy(PreTrainedPolicy):
         """The camera's frames: (B, C, H, W), or (B, 2, C, H, W) = [previous, current] from the
         trainer's delta indices or from the dataset's stored previous frames."""
         key = self.config.image_key
-        stored = self.config.previous_frame_source == "stored" and self.config.use_position_offset_attention
+        stored = self.config.previous_frame_source == "stored" and self.config.uses_previous_frame
         previous_key = previous_image_key(key)
         if stored and (previous_key in batch or training):
             if previous_key not in batch:
@@ -366,7 +385,11 @@ class A0Policy(PreTrainedPolicy):
         draw = torch.rand(len(current), device=current.device)
         blank = draw < self.config.previous_frame_blank_prob
         drop = ~blank & (draw < self.config.previous_frame_blank_prob + self.config.previous_frame_drop_prob)
-        previous = torch.where(blank.view(-1, 1, 1, 1), blank_like(previous), previous)
+        if self.official_frames is not None:  # a uniform grey at the encoder's mean, as officially
+            blank_frames = uniform_blank(previous, self.official_frames.mean)
+        else:
+            blank_frames = blank_like(previous)
+        previous = torch.where(blank.view(-1, 1, 1, 1), blank_frames, previous)
         return torch.where(drop.view(-1, 1, 1, 1), current, previous)
 
     def _same_model_input(self, shape: tuple[int, ...]) -> bool:
@@ -375,6 +398,8 @@ class A0Policy(PreTrainedPolicy):
         channels, height, width = shape
         if (channels, height, width) == self.config.image_shape:
             return True
+        if self.official_frames is not None:  # padded to a square at any native size
+            return channels == 3
         size = self.image_encoder.input_size
         return channels == 3 and Letterbox(height, width, size).resized_hw == self.letterbox.resized_hw
 
@@ -384,8 +409,10 @@ class A0Policy(PreTrainedPolicy):
             return self.letterbox
         return Letterbox(height, width, self.image_encoder.input_size)
 
-    def _encode_images(self, images: Tensor, pooled_text: Tensor) -> tuple[Tensor, Tensor | None]:
+    def _encode_images(self, images: Tensor, pooled_text: Tensor | None) -> tuple[Tensor, Tensor | None]:
         """Tokens of the frames and, with a contact pointer, its estimate (square coordinates)."""
+        if self.official_frames is not None:
+            return self.image_encoder.from_pixel_values(self.official_frames(images)), None
         pixels = self._letterbox_for(images).images(images)
         if getattr(self.image_encoder, "text_conditioned", False):
             repeats = len(pixels) // len(pooled_text)  # current and previous frames share the words
@@ -395,17 +422,68 @@ class A0Policy(PreTrainedPolicy):
     def _conditioning(self, current: Tensor, previous: Tensor, texts: list[str]) -> Conditions:
         text_tokens, text_mask = self.text(texts, current.device)
         pooled = mean_of_valid_tokens(text_tokens, text_mask)
-        if not self.config.use_position_offset_attention:
+        if not self.config.uses_previous_frame:  # POA off, current frame alone
             tokens, pointer = self._encode_images(current, pooled)
-            image_tokens = position_offset_tokens(tokens, None)
-        elif previous is current:  # a single frame: the offset is exactly zero
-            tokens, pointer = self._encode_images(current, pooled)
-            image_tokens = position_offset_tokens(tokens, tokens)
+            return Conditions(text_tokens, text_mask, position_offset_tokens(tokens, None), pointer)
+        if previous is current:  # a single frame is its own previous frame: encode it once
+            current_tokens, pointer = self._encode_images(current, pooled)
+            previous_tokens = current_tokens
         else:
             tokens, pointer = self._encode_images(torch.cat([current, previous]), pooled)
-            image_tokens = position_offset_tokens(*tokens.split(len(current)))
+            current_tokens, previous_tokens = tokens.split(len(current))
             pointer = pointer[: len(current)] if pointer is not None else None  # the current frame's
+        image_tokens = self._frame_pair_tokens(current_tokens, previous_tokens)
         return Conditions(text_tokens, text_mask, image_tokens, pointer)
+
+    def _frame_pair_tokens(self, current_tokens: Tensor, previous_tokens: Tensor) -> Tensor:
+        if self.config.use_position_offset_attention:
+            return position_offset_tokens(current_tokens, previous_tokens)
+        # the official ablation without POA: both raw frames, [enc(I_prev) ; enc(I_t)]
+        return torch.cat([previous_tokens, current_tokens], dim=1)
+
+    @torch.no_grad()
+    def encode_frames(self, frames: Tensor) -> Tensor:
+        """Image tokens (B, N, D) of (B, C, H, W) frames in [0, 1], in the policy's convention.
+
+        With `conditions_from_frame_tokens`, a stream of frames needs one encoder pass per frame:
+        the tokens of this call's frame are the next call's previous-frame tokens. Encoders that
+        read the instruction (``conv_text_film``) cannot be used this way.
+        """
+        if getattr(self.image_encoder, "text_conditioned", False):
+            raise ValueError(
+                "encode_frames needs an image encoder that does not read the instruction; this policy's "
+                "conv encoder is FiLM-conditioned on the text (conv_text_film): use predict_waypoints."
+            )
+        frames = self._checked_frames(self.config.image_key, frames)
+        tokens, _ = self._encode_images(frames, None)
+        return tokens
+
+    @torch.no_grad()
+    def conditions_from_frame_tokens(
+        self, current_tokens: Tensor, previous_tokens: Tensor | None, texts: list[str]
+    ) -> Conditions:
+        """The denoiser's conditions from already encoded frames (`encode_frames`); a missing
+        previous frame is the current one, as at an episode start."""
+        text_tokens, text_mask = self.text(
+            self._instructions({TASK: texts}, len(current_tokens)), current_tokens.device
+        )
+        if not self.config.uses_previous_frame:
+            return Conditions(text_tokens, text_mask, current_tokens)
+        previous_tokens = current_tokens if previous_tokens is None else previous_tokens
+        return Conditions(text_tokens, text_mask, self._frame_pair_tokens(current_tokens, previous_tokens))
+
+    def _to_model_space(self, waypoints: Tensor) -> Tensor:
+        """(u, v) of the original frame -> the space the network diffuses in: [-1, 1] of the
+        letterboxed square (project), or the (u, v) themselves (official)."""
+        if self.official_frames is not None:
+            return waypoints
+        return to_diffusion_space(self.letterbox.to_square(waypoints))
+
+    def _from_model_space(self, points: Tensor) -> Tensor:
+        """Exact inverse of `_to_model_space` (not clamped)."""
+        if self.official_frames is not None:
+            return points
+        return self.letterbox.from_square(from_diffusion_space(points))
 
     def _denoise(self, noisy: Tensor, timesteps: Tensor, conditions: Conditions) -> Tensor:
         pointer = None if conditions.pointer is None else to_diffusion_space(conditions.pointer)
@@ -429,11 +507,7 @@ class A0Policy(PreTrainedPolicy):
 
 def _check_stored_history(config: A0Config, dataset_meta) -> None:
     """A dataset's stored previous frames must be the ones the policy looks back to."""
-    if (
-        config.previous_frame_source != "stored"
-        or dataset_meta is None
-        or not config.use_position_offset_attention
-    ):
+    if config.previous_frame_source != "stored" or dataset_meta is None or not config.uses_previous_frame:
         return
     stride = stored_history_stride(dataset_meta.features, config.image_key)
     if stride is not None and stride != config.history_stride:

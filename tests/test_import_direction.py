@@ -21,6 +21,13 @@ FORBIDDEN = {
     "lerobot_a0.camera": ("lerobot_a0.sim", "lerobot_a0.planner", "lerobot_a0.model", "lerobot_a0.convert"),
     "lerobot_a0.planner": ("lerobot_a0.sim",),
     "lerobot_a0.model": ("lerobot_a0.planner", "lerobot_a0.sim", "lerobot_a0.convert"),
+    # Read by real-robot drivers: only the camera maths and robot descriptions below it.
+    "lerobot_a0.calibration": (
+        "lerobot_a0.sim",
+        "lerobot_a0.planner",
+        "lerobot_a0.model",
+        "lerobot_a0.convert",
+    ),
 }
 FIXTURES = "lerobot_a0.fixtures"
 FIXTURES_USERS = {"lerobot_a0.quickstart": {"lerobot_a0.fixtures.synthetic_dataset"}}

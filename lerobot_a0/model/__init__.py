@@ -1,10 +1,11 @@
 """A0's network and its parts: encoders, the affordance DiT, diffusion, image geometry, metrics."""
 
 from .conditioning import blank_like, position_offset_tokens, split_frames
-from .dit import AffordanceDiT, build_adaptor
+from .dit import AffordanceDiT, RMSNorm, build_adaptor
 from .embeddings import TimestepEmbedder, sincos_embedding_1d, sincos_embedding_nd
 from .geometry import Letterbox
 from .metrics import WaypointErrors, waypoint_mae_px
+from .official import OfficialFramePreprocessor
 from .text import FrozenTextEncoder, TextConditioner, TextEmbeddingCache, packaged_minilm_path
 from .vision import ConvImageEncoder, FrozenModule, SiglipImageEncoder
 
@@ -14,6 +15,8 @@ __all__ = [
     "FrozenModule",
     "FrozenTextEncoder",
     "Letterbox",
+    "OfficialFramePreprocessor",
+    "RMSNorm",
     "SiglipImageEncoder",
     "TextConditioner",
     "TextEmbeddingCache",

@@ -53,7 +53,10 @@ def render_model_card(
     train_config=None,
     dataset_meta=None,
     validate: bool = True,
+    imported_from: str | None = None,
 ) -> ModelCard:
+    """The card of a checkpoint trained with LeRobot, or, with ``imported_from`` (a hub id or
+    folder), of the authors' weights converted by ``lerobot-a0-import``."""
     card_data = ModelCardData(
         license=license or "apache-2.0",
         library_name="lerobot",
@@ -120,6 +123,9 @@ def render_model_card(
         "training": training,
         "repo_id": config.repo_id or "<hf_user>/<model>",
         "example_task": example_task,
+        "imported_from": imported_from,
+        "convention": config.convention,
+        "rms_norm_variant": config.rms_norm_variant,
     }
     card = ModelCard.from_template(
         card_data, template_str=template_path().read_text(encoding="utf-8"), **context

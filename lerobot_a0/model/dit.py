@@ -6,6 +6,11 @@ self-attention (RMS-normalised queries and keys) -> RMSNorm -> cross-attention -
 each with a residual. Cross-attention alternates between the instruction's text tokens (even
 layers, with their padding mask) and the image tokens (odd layers), so each condition is seen at
 every other depth.
+
+Every norm (blocks, queries/keys, decoder) is an `RMSNorm` of one ``rms_norm_variant``:
+"standard" divides by the root mean square, "variance" by the root of the unbiased variance about
+the mean, which is what the RMSNorm of timm 1.0.3 (pinned by the official A0 code, so in the
+authors' checkpoints) computes.
 """
 
 from __future__ import annotations
@@ -17,6 +22,29 @@ import torch.nn.functional as F  # noqa: N812  (the PyTorch idiom)
 from torch import nn
 
 from .embeddings import TimestepEmbedder, sincos_embedding_1d, sincos_embedding_nd
+
+RMS_NORM_VARIANTS = ("standard", "variance")
+
+
+class RMSNorm(nn.RMSNorm):
+    """`torch.nn.RMSNorm` (same ``weight`` parameter, so the same checkpoints) with a choice of the
+    statistic it divides by: ``"standard"``, ``x / sqrt(mean(x^2) + eps)``, or ``"variance"``,
+    ``x / sqrt(var(x) + eps)`` with the unbiased variance about the mean (timm 1.0.3's RmsNorm,
+    the norm of the official A0 weights)."""
+
+    def __init__(self, dim: int, eps: float = 1e-6, variant: str = "standard"):
+        if variant not in RMS_NORM_VARIANTS:
+            raise ValueError(f"rms_norm_variant must be one of {RMS_NORM_VARIANTS}, got {variant!r}.")
+        super().__init__(dim, eps=eps)
+        self.variant = variant
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.variant == "standard":
+            return super().forward(x)
+        return x * torch.rsqrt(torch.var(x, dim=-1, keepdim=True) + self.eps) * self.weight
+
+    def extra_repr(self) -> str:
+        return f"{super().extra_repr()}, variant={self.variant}"
 
 
 def build_adaptor(kind: str, in_features: int, out_features: int) -> nn.Module:
@@ -35,7 +63,7 @@ def build_adaptor(kind: str, in_features: int, out_features: int) -> nn.Module:
 class _Attention(nn.Module):
     """Multi-head attention with RMS-normalised queries and keys (qk-norm)."""
 
-    def __init__(self, hidden_size: int, num_heads: int, *, cross: bool):
+    def __init__(self, hidden_size: int, num_heads: int, *, cross: bool, norm_variant: str = "standard"):
         super().__init__()
         if hidden_size % num_heads:
             raise ValueError(f"hidden_size={hidden_size} must be divisible by num_heads={num_heads}.")
@@ -47,8 +75,8 @@ class _Attention(nn.Module):
             self.kv = nn.Linear(hidden_size, 2 * hidden_size)
         else:
             self.qkv = nn.Linear(hidden_size, 3 * hidden_size)
-        self.q_norm = nn.RMSNorm(self.head_dim, eps=1e-6)
-        self.k_norm = nn.RMSNorm(self.head_dim, eps=1e-6)
+        self.q_norm = RMSNorm(self.head_dim, eps=1e-6, variant=norm_variant)
+        self.k_norm = RMSNorm(self.head_dim, eps=1e-6, variant=norm_variant)
         self.proj = nn.Linear(hidden_size, hidden_size)
 
     def _heads(self, x: torch.Tensor, count: int) -> tuple[torch.Tensor, ...]:
@@ -70,13 +98,15 @@ class _Attention(nn.Module):
 
 
 class DiTBlock(nn.Module):
-    def __init__(self, hidden_size: int, num_heads: int, ffn_hidden_size: int):
+    def __init__(
+        self, hidden_size: int, num_heads: int, ffn_hidden_size: int, norm_variant: str = "standard"
+    ):
         super().__init__()
-        self.norm1 = nn.RMSNorm(hidden_size, eps=1e-6)
-        self.self_attn = _Attention(hidden_size, num_heads, cross=False)
-        self.norm2 = nn.RMSNorm(hidden_size, eps=1e-6)
-        self.cross_attn = _Attention(hidden_size, num_heads, cross=True)
-        self.norm3 = nn.RMSNorm(hidden_size, eps=1e-6)
+        self.norm1 = RMSNorm(hidden_size, eps=1e-6, variant=norm_variant)
+        self.self_attn = _Attention(hidden_size, num_heads, cross=False, norm_variant=norm_variant)
+        self.norm2 = RMSNorm(hidden_size, eps=1e-6, variant=norm_variant)
+        self.cross_attn = _Attention(hidden_size, num_heads, cross=True, norm_variant=norm_variant)
+        self.norm3 = RMSNorm(hidden_size, eps=1e-6, variant=norm_variant)
         self.ffn = nn.Sequential(
             nn.Linear(hidden_size, ffn_hidden_size),
             nn.GELU(approximate="tanh"),
@@ -96,9 +126,11 @@ class WaypointDecoder(nn.Module):
     Aggregation Layer (RMSNorm + hidden->hidden->2 tanh-GELU MLP); without, the ablation's single
     linear layer. The last layer starts at zero so an untrained model predicts the image centre."""
 
-    def __init__(self, hidden_size: int, out_dim: int = 2, *, nonlinear: bool = True):
+    def __init__(
+        self, hidden_size: int, out_dim: int = 2, *, nonlinear: bool = True, norm_variant: str = "standard"
+    ):
         super().__init__()
-        self.norm = nn.RMSNorm(hidden_size, eps=1e-6)
+        self.norm = RMSNorm(hidden_size, eps=1e-6, variant=norm_variant)
         if nonlinear:
             self.mlp = nn.Sequential(
                 nn.Linear(hidden_size, hidden_size),
@@ -124,6 +156,9 @@ class AffordanceDiT(nn.Module):
         image_grid: (frame slots, patch rows, patch cols) of the image tokens it will receive.
         text_adaptor / image_adaptor / waypoint_adaptor: `build_adaptor` kinds.
         spatial_aggregation_layer: nonlinear decoder (True, the paper) or a linear one (ablation).
+        rms_norm_variant: "standard" or "variance" (the official checkpoints'), see `RMSNorm`.
+        timestep_frequency_dtype: precision of the timestep's sinusoidal features (float64, or
+            float32 as the official code computes them).
     """
 
     def __init__(
@@ -144,6 +179,8 @@ class AffordanceDiT(nn.Module):
         point_dim: int = 2,
         max_text_tokens: int = 1024,
         pointer_conditioning: bool = False,
+        rms_norm_variant: str = "standard",
+        timestep_frequency_dtype: torch.dtype = torch.float64,
     ):
         super().__init__()
         self.num_waypoints = num_waypoints
@@ -152,15 +189,20 @@ class AffordanceDiT(nn.Module):
         self.text_adaptor = build_adaptor(text_adaptor, text_dim, hidden_size)
         self.image_adaptor = build_adaptor(image_adaptor, image_dim, hidden_size)
         self.waypoint_adaptor = build_adaptor(waypoint_adaptor, point_dim, hidden_size)
-        self.timestep_embedder = TimestepEmbedder(hidden_size)
+        self.timestep_embedder = TimestepEmbedder(hidden_size, frequency_dtype=timestep_frequency_dtype)
         # Optional: the image encoder's own estimates of the waypoints (see ConvImageEncoder), each
         # added to its waypoint token (a single contact estimate to all of them), so the denoiser
         # starts from grounded locations.
         self.pointer_adaptor = (
             build_adaptor("mlp2x_gelu", point_dim, hidden_size) if pointer_conditioning else None
         )
-        self.blocks = nn.ModuleList(DiTBlock(hidden_size, num_heads, ffn_hidden_size) for _ in range(depth))
-        self.decoder = WaypointDecoder(hidden_size, point_dim, nonlinear=spatial_aggregation_layer)
+        self.blocks = nn.ModuleList(
+            DiTBlock(hidden_size, num_heads, ffn_hidden_size, norm_variant=rms_norm_variant)
+            for _ in range(depth)
+        )
+        self.decoder = WaypointDecoder(
+            hidden_size, point_dim, nonlinear=spatial_aggregation_layer, norm_variant=rms_norm_variant
+        )
         self._init_linear_layers()
         # Position embeddings start as sinusoids and are trained, as in the official code.
         # Token 0 is the timestep, tokens 1..T the waypoints: one axis, T + 1 positions.
@@ -192,13 +234,18 @@ class AffordanceDiT(nn.Module):
 
         text_tokens (B, L, text_dim) with text_mask (B, L) True where valid; image_tokens
         (B, slots * rows * cols, image_dim) in the grid order of ``image_grid``; pointer (B, K, 2) in
-        [-1, 1] with K = 1 or T, required with ``pointer_conditioning``.
+        [-1, 1] with K = 1 or T, required with ``pointer_conditioning``. Inputs are cast to the
+        network's dtype (so a bfloat16 network takes float32 tokens); the output is float32.
         """
         if (pointer is None) != (self.pointer_adaptor is None):
             raise ValueError(
                 "pointer must be given exactly when the network was built with pointer_conditioning."
             )
         batch = noisy_waypoints.shape[0]
+        dtype = self.sequence_pos_embed.dtype
+        noisy_waypoints, text_tokens, image_tokens = (
+            tensor.to(dtype) for tensor in (noisy_waypoints, text_tokens, image_tokens)
+        )
         if image_tokens.shape[1] != self.num_image_tokens:
             raise ValueError(
                 f"Expected {self.num_image_tokens} image tokens (grid {self.image_grid}), got "
@@ -225,4 +272,4 @@ class AffordanceDiT(nn.Module):
         image = self.image_adaptor(image_tokens) + self.image_pos_embed.to(x.dtype)
         for index, block in enumerate(self.blocks):
             x = block(x, text, text_mask) if index % 2 == 0 else block(x, image, None)
-        return self.decoder(x[:, 1:])
+        return self.decoder(x[:, 1:]).float()

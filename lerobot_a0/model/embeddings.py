@@ -15,13 +15,22 @@ import torch
 from torch import nn
 
 
-def sincos_embedding_1d(positions: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:
-    """(N,) positions -> (N, dim) with [sin | cos] halves; ``dim`` must be even."""
+def sincos_embedding_1d(
+    positions: torch.Tensor, dim: int, max_period: float = 10000.0, *, dtype: torch.dtype = torch.float64
+) -> torch.Tensor:
+    """(N,) positions -> (N, dim) float32 with [sin | cos] halves; ``dim`` must be even.
+
+    ``dtype`` is the precision the frequencies and angles are computed in (float64 by default; the
+    official A0 code computes its timestep features in float32, which shifts angles of large
+    timesteps by ~1e-4).
+    """
     if dim % 2:
         raise ValueError(f"A sinusoidal embedding needs an even dimension, got {dim}.")
     half = dim // 2
-    frequencies = torch.exp(-math.log(max_period) * torch.arange(half, dtype=torch.float64) / half)
-    angles = positions.to(torch.float64)[:, None] * frequencies[None]
+    frequencies = torch.exp(
+        -math.log(max_period) * torch.arange(half, dtype=dtype, device=positions.device) / half
+    )
+    angles = positions.to(dtype)[:, None] * frequencies[None]
     return torch.cat([torch.sin(angles), torch.cos(angles)], dim=-1).float()
 
 
@@ -48,11 +57,18 @@ def sincos_embedding_nd(grid_sizes: Sequence[int], dim: int) -> torch.Tensor:
 
 
 class TimestepEmbedder(nn.Module):
-    """Diffusion timestep -> one token: sinusoidal features followed by a 2-layer SiLU MLP."""
+    """Diffusion timestep -> one token: sinusoidal features followed by a 2-layer SiLU MLP.
 
-    def __init__(self, hidden_size: int, frequency_dim: int = 256):
+    ``frequency_dtype``: precision of the sinusoidal features (float64, or float32 as in the
+    official code, whose imported weights are then reproduced to float32 rounding).
+    """
+
+    def __init__(
+        self, hidden_size: int, frequency_dim: int = 256, frequency_dtype: torch.dtype = torch.float64
+    ):
         super().__init__()
         self.frequency_dim = frequency_dim
+        self.frequency_dtype = frequency_dtype
         self.mlp = nn.Sequential(
             nn.Linear(frequency_dim, hidden_size), nn.SiLU(), nn.Linear(hidden_size, hidden_size)
         )
@@ -61,5 +77,7 @@ class TimestepEmbedder(nn.Module):
 
     def forward(self, timesteps: torch.Tensor) -> torch.Tensor:
         """(B,) integer or fractional timesteps -> (B, hidden_size)."""
-        features = sincos_embedding_1d(timesteps.reshape(-1), self.frequency_dim).to(self.mlp[0].weight)
+        features = sincos_embedding_1d(
+            timesteps.reshape(-1), self.frequency_dim, dtype=self.frequency_dtype
+        ).to(self.mlp[0].weight)
         return self.mlp(features)

@@ -52,7 +52,6 @@ def make_image_encoder(
 def make_network(
     config: A0Config, *, text_dim: int, image_dim: int, image_grid: tuple[int, int]
 ) -> AffordanceDiT:
-    frame_slots = 2 if config.use_position_offset_attention else 1
     return AffordanceDiT(
         num_waypoints=config.num_waypoints,
         hidden_size=config.hidden_size,
@@ -61,11 +60,14 @@ def make_network(
         ffn_hidden_size=config.ffn_hidden_size,
         text_dim=text_dim,
         image_dim=image_dim,
-        image_grid=(frame_slots, *image_grid),
+        image_grid=(config.image_frame_slots, *image_grid),
         text_adaptor=config.text_adaptor,
         image_adaptor=config.image_adaptor,
         waypoint_adaptor=config.waypoint_adaptor,
         spatial_aggregation_layer=config.use_spatial_aggregation_layer,
         max_text_tokens=config.text_max_length,
         pointer_conditioning=config.contact_pointer,
+        rms_norm_variant=config.rms_norm_variant,
+        # The official code computes the timestep's sinusoids in float32; its weights expect them.
+        timestep_frequency_dtype=torch.float32 if config.convention == "official" else torch.float64,
     )

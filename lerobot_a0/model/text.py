@@ -113,9 +113,19 @@ class FrozenTextEncoder:
         return encoder
 
     @torch.no_grad()
-    def encode(self, texts: list[str], device: torch.device | str = "cpu") -> list[torch.Tensor]:
+    def encode(
+        self, texts: list[str], device: torch.device | str = "cpu", *, add_special_tokens: bool = True
+    ) -> list[torch.Tensor]:
+        """Each text's last hidden states at its valid tokens (padding dropped), at most
+        ``max_length`` tokens; ``add_special_tokens=False`` feeds the plain tokens (the official
+        A0 text conditioning)."""
         inputs = self.tokenizer(
-            texts, return_tensors="pt", padding=True, truncation=True, max_length=self.max_length
+            texts,
+            return_tensors="pt",
+            padding=True,
+            truncation=True,
+            max_length=self.max_length,
+            add_special_tokens=add_special_tokens,
         )
         inputs = {key: value.to(device) for key, value in inputs.items()}
         model = self._model.to_device_of(inputs["input_ids"])
@@ -125,11 +135,17 @@ class FrozenTextEncoder:
 
 
 class TextConditioner:
-    """Instructions -> padded (B, L, D) text tokens and a (B, L) validity mask, through the cache."""
+    """Instructions -> padded (B, L, D) text tokens and a (B, L) validity mask, through the cache.
 
-    def __init__(self, encoder: FrozenTextEncoder, cache_size: int = 4096):
+    ``add_special_tokens``: whether the tokenizer adds its special tokens (False: the official A0
+    conditioning on Qwen2.5's plain tokens)."""
+
+    def __init__(
+        self, encoder: FrozenTextEncoder, cache_size: int = 4096, *, add_special_tokens: bool = True
+    ):
         self.encoder = encoder
         self.cache = TextEmbeddingCache(cache_size)
+        self.add_special_tokens = add_special_tokens
 
     @property
     def token_dim(self) -> int:
@@ -145,7 +161,10 @@ class TextConditioner:
             else:
                 embeddings[text] = cached
         if missing:
-            for text, tokens in zip(missing, self.encoder.encode(missing, device), strict=True):
+            # Only a non-default choice is passed on, so encoders without the option keep working.
+            options = {} if self.add_special_tokens else {"add_special_tokens": False}
+            encoded = self.encoder.encode(missing, device, **options)
+            for text, tokens in zip(missing, encoded, strict=True):
                 self.cache.put(text, tokens)
                 embeddings[text] = tokens
         sequences = [embeddings[text] for text in texts]

@@ -191,12 +191,18 @@ class SiglipImageEncoder:
 
     @torch.no_grad()
     def __call__(self, images: torch.Tensor) -> torch.Tensor:
-        model = self._model.to_device_of(images)
-        dtype = next(model.parameters()).dtype
+        """(N, 3, S, S) frames in [0, 1] -> (N, rows * cols, dim) float32 tokens."""
         mean = torch.tensor(self.mean, device=images.device).view(1, 3, 1, 1)
         std = torch.tensor(self.std, device=images.device).view(1, 3, 1, 1)
-        pixels = ((images - mean) / std).to(dtype)
-        return model(pixel_values=pixels).last_hidden_state.float()
+        return self.from_pixel_values((images - mean) / std)
+
+    @torch.no_grad()
+    def from_pixel_values(self, pixel_values: torch.Tensor) -> torch.Tensor:
+        """Already normalised (N, 3, S, S) pixel values (e.g. from SigLIP's image processor) ->
+        the last hidden state (N, rows * cols, dim) in float32."""
+        model = self._model.to_device_of(pixel_values)
+        dtype = next(model.parameters()).dtype
+        return model(pixel_values=pixel_values.to(dtype)).last_hidden_state.float()
 
 
 def _normalization_of(name_or_path: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
