@@ -410,7 +410,7 @@ class A0Policy(PreTrainedPolicy):
         return Letterbox(height, width, self.image_encoder.input_size)
 
     def _encode_images(self, images: Tensor, pooled_text: Tensor | None) -> tuple[Tensor, Tensor | None]:
-        """Tokens of the frames and, with a contact pointer, its estimate (square coordinates)."""
+        """Tokens of the frames and, with a waypoint pointer, its estimates (square coordinates)."""
         if self.official_frames is not None:
             return self.image_encoder.from_pixel_values(self.official_frames(images)), None
         pixels = self._letterbox_for(images).images(images)

@@ -41,6 +41,7 @@ _DESCRIPTIONS = {
     "panda": "Franka Emika Panda + Franka Hand",
     "kinova_gen3": "Kinova Gen3 7-DoF + 2F-85-like gripper",
 }
+ROBOT_NAMES = tuple(_DESCRIPTIONS)  # the reference arm (the one A0's benchmark trains on) first
 
 
 @dataclass(frozen=True)
@@ -162,4 +163,4 @@ def _builtin_spec(name: str) -> RobotSpec:
     )
 
 
-__all__ = ["ROBOT_SOURCES", "RobotSpec", "available_robots", "get_robot_spec"]
+__all__ = ["ROBOT_NAMES", "ROBOT_SOURCES", "RobotSpec", "available_robots", "get_robot_spec"]

@@ -19,11 +19,10 @@ from lerobot_a0.data.contract import (
     env_pixels_key,
 )
 from lerobot_a0.data.frames import stored_frame_size
+from lerobot_a0.robots import ROBOT_NAMES, ROBOT_SOURCES
 
 GYM_ID = "lerobot_a0/A0Tabletop-v0"
 TASK_NAMES = ("place_object", "open_drawer", "press_button", "wipe_board")
-ROBOT_NAMES = ("panda", "kinova_gen3")
-ROBOT_SOURCES = ("auto", "builtin", "menagerie")  # see lerobot_a0.robots.menagerie
 OBS_MODES = ("rgbd", "rgb", "state")
 CAMERA = "front"  # the scene's camera (`scene.CAMERA_NAME`; importing scene would load MuJoCo)
 
