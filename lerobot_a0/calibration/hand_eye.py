@@ -60,8 +60,8 @@ def solve_eye_to_hand(
         [pose[:3, 3] for pose in base_to_gripper_cv],
         method=cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH,
     )
-    camera_to_base = _orthonormalised(np.linalg.inv(_rigid(r_gripper2cam, t_gripper2cam)))
-    board_to_gripper = _orthonormalised(np.linalg.inv(_rigid(r_base2world, t_base2world)))
+    camera_to_base = _orthonormalized(np.linalg.inv(_rigid(r_gripper2cam, t_gripper2cam)))
+    board_to_gripper = _orthonormalized(np.linalg.inv(_rigid(r_base2world, t_base2world)))
     millimetres, degrees = hand_eye_residuals(
         camera_to_base, board_to_gripper, board_to_camera, gripper_to_base
     )
@@ -124,7 +124,7 @@ def solve_table_board(
     image_points = np.concatenate([detection.image_points for detection in detections])
     board_to_camera = solve_pose(object_points, image_points, intrinsics, distortion)
     errors = reprojection_errors(object_points, image_points, board_to_camera, intrinsics, distortion)
-    camera_to_base = _orthonormalised(board_to_base @ np.linalg.inv(board_to_camera))
+    camera_to_base = _orthonormalized(board_to_base @ np.linalg.inv(board_to_camera))
     return TableBoardResult(camera_to_base, errors)
 
 
@@ -140,7 +140,7 @@ def _rigid(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     return transform
 
 
-def _orthonormalised(transform: np.ndarray) -> np.ndarray:
+def _orthonormalized(transform: np.ndarray) -> np.ndarray:
     """The nearest rigid transform (rotation re-orthonormalised by SVD), against float drift."""
     u, _, vt = np.linalg.svd(transform[:3, :3])
     fixed = transform.copy()

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 
-def mean_colour_uint8(mean: tuple[float, ...]) -> tuple[int, ...]:
+def mean_color_uint8(mean: tuple[float, ...]) -> tuple[int, ...]:
     """The padding / blank colour of the official code: ``int(m * 255)`` per channel (127 for 0.5)."""
     return tuple(int(m * 255) for m in mean)
 
@@ -39,7 +39,7 @@ def pad_to_square_top_left(images: torch.Tensor, fill: tuple[int, ...]) -> torch
 def uniform_blank(images: torch.Tensor, mean: tuple[float, ...]) -> torch.Tensor:
     """Frames of a uniform grey at the encoder's mean, as 8-bit values (the official blank
     previous image, 127 / 255 for SigLIP), shaped like ``images``."""
-    grey = torch.tensor(mean_colour_uint8(mean), dtype=images.dtype, device=images.device) / 255.0
+    grey = torch.tensor(mean_color_uint8(mean), dtype=images.dtype, device=images.device) / 255.0
     return grey.view(*[1] * (images.ndim - 3), -1, 1, 1).expand_as(images)
 
 
@@ -59,7 +59,7 @@ class OfficialFramePreprocessor:
         self.size = int(size)
         self.mean = tuple(float(m) for m in mean)
         self.std = tuple(float(s) for s in std)
-        self.fill = mean_colour_uint8(self.mean)
+        self.fill = mean_color_uint8(self.mean)
         self.processor = SiglipImageProcessorPil(
             do_resize=True,
             size={"height": self.size, "width": self.size},
