@@ -24,7 +24,7 @@ from lerobot_a0.robots import ROBOT_NAMES, ROBOT_SOURCES
 GYM_ID = "lerobot_a0/A0Tabletop-v0"
 TASK_NAMES = ("place_object", "open_drawer", "press_button", "wipe_board")
 OBS_MODES = ("rgbd", "rgb", "state")
-CAMERA = "front"  # the scene's camera (`scene.CAMERA_NAME`; importing scene would load MuJoCo)
+CAMERA = "front"  # the scene's one camera (`scene.CAMERA_NAME` is this name)
 
 
 @EnvConfig.register_subclass("a0_tabletop")

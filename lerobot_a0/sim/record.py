@@ -48,10 +48,9 @@ from lerobot_a0.data.contract import (
     record_original_image_size,
     waypoint_features,
 )
+from lerobot_a0.sim.config import CAMERA
 
 logger = logging.getLogger(__name__)
-
-CAMERA = "front"
 
 
 def frame_labels(

@@ -16,8 +16,9 @@ import numpy as np
 from lerobot_a0.camera import look_at_xyaxes
 from lerobot_a0.robots import get_robot_spec
 from lerobot_a0.robots.menagerie import attach_robot
+from lerobot_a0.sim.config import CAMERA
 
-CAMERA_NAME = "front"
+CAMERA_NAME = CAMERA  # the one name, in the light config module
 TABLE_TOP_Z = 0.0  # the robot base stands on the table top at the world origin
 TABLE_CENTER = (0.35, 0.0)
 TABLE_HALF_SIZE = (0.55, 0.6)
