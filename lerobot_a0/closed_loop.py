@@ -213,11 +213,12 @@ def write_pointing(settings: Settings, output: Path, robot: str = "panda") -> di
 
 def pointing_both_robots(settings: Settings, first: Path, output: Path) -> dict:
     """The pointing set of the first robot copied, the same scenes rendered with the others added
-    (their source ids name the robot, so nothing collides)."""
+    (their source ids name the robot, so nothing collides). Every robot's writer runs, resuming: a
+    copy from an earlier, smaller run gets the first robot's new scenes too."""
     if not output.exists():
         shutil.copytree(first, output)
     result = {}
-    for robot in settings.robots[1:]:
+    for robot in settings.robots:
         result = write_pointing(settings, output, robot)
     return result
 
