@@ -195,3 +195,20 @@ def test_training_time_is_the_median_logged_step_time_times_the_steps(tmp_path):
     )
     assert training_seconds(log, batch_size=64, steps=200) == pytest.approx(200 * 64 / 64)
     assert training_seconds(tmp_path / "missing.log", 64, 100) == 0.0
+
+
+def test_the_both_robots_set_resumes_every_robots_scenes(tmp_path, monkeypatch):
+    """A copy of the first robot's set from a smaller run: its new scenes are written too."""
+    from lerobot_a0 import closed_loop
+
+    calls = []
+    monkeypatch.setattr(
+        closed_loop, "write_pointing", lambda settings, output, robot: calls.append((output, robot)) or {}
+    )
+    first = tmp_path / "pointing"
+    (first / "meta").mkdir(parents=True)
+    (first / "meta" / "info.json").write_text("{}")
+    output = tmp_path / "pointing_both"
+    closed_loop.pointing_both_robots(Settings(work_dir=tmp_path), first, output)
+    assert (output / "meta" / "info.json").exists()
+    assert calls == [(output, "panda"), (output, "kinova_gen3")]

@@ -45,6 +45,7 @@ def make_image_encoder(
             config.conv_channels,
             text_dim if config.conv_text_film else None,
             pointer_points=config.pointer_waypoints if config.contact_pointer else 0,
+            pointer_fine_grid=config.pointer_fine_grid,
         )
     return load_siglip_encoder(config.vision_encoder_name_or_path, config.encoder_dtype)
 

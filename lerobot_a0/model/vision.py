@@ -70,6 +70,7 @@ class ConvImageEncoder(nn.Module):
         channels: tuple[int, ...] = (32, 64, 128),
         text_dim: int | None = None,
         pointer_points: int = 0,
+        pointer_fine_grid: bool = False,
     ):
         super().__init__()
         downsample = 2 ** len(channels)
@@ -100,7 +101,15 @@ class ConvImageEncoder(nn.Module):
             raise ValueError(
                 "The waypoint pointer reads text-modulated features: give text_dim with pointer_points > 0."
             )
-        self.pointer_head = nn.Conv2d(channels[-1], pointer_points, 1) if pointer_points else None
+        if pointer_fine_grid and len(channels) < 2:
+            raise ValueError("pointer_fine_grid reads the last two stages: give at least two conv_channels.")
+        self.pointer_fine_grid = pointer_fine_grid
+        pointer_in = channels[-1] + (channels[-2] if pointer_fine_grid else 0)
+        self.pointer_head = (
+            nn.Conv2d(pointer_in, pointer_points, 3 if pointer_fine_grid else 1, padding=int(pointer_fine_grid))
+            if pointer_points
+            else None
+        )
         self.activation = nn.GELU()
         self.input_size = input_size
         self.grid = (input_size // downsample, input_size // downsample)
@@ -110,7 +119,7 @@ class ConvImageEncoder(nn.Module):
         self.register_buffer("coordinates", torch.stack([grid_x, grid_y])[None], persistent=False)
         # Cell centres of the last feature map in normalised square coordinates (x / S, pixel
         # centres at integers: cell i of g spans input pixels [i S/g, (i+1) S/g)).
-        rows, cols = self.grid
+        rows, cols = (2 * self.grid[0], 2 * self.grid[1]) if pointer_fine_grid else self.grid
         center_y = ((torch.arange(rows) + 0.5) * input_size / rows - 0.5) / input_size
         center_x = ((torch.arange(cols) + 0.5) * input_size / cols - 0.5) / input_size
         cy, cx = torch.meshgrid(center_y, center_x, indexing="ij")
@@ -139,7 +148,9 @@ class ConvImageEncoder(nn.Module):
             )
         coordinates = self.coordinates.to(images.dtype).expand(len(images), -1, -1, -1)
         features = torch.cat([images * 2.0 - 1.0, coordinates], dim=1)
+        finer = features
         for index, stage in enumerate(self.stages):
+            finer = features
             features = stage(features)
             if self.film is not None:
                 gamma, beta = self.film[index](text).unsqueeze(-1).unsqueeze(-1).chunk(2, dim=1)
@@ -147,7 +158,10 @@ class ConvImageEncoder(nn.Module):
             features = self.activation(features)
         pointer = None
         if self.pointer_head is not None:
-            weights = self.pointer_head(features).flatten(2).softmax(dim=-1)  # (N, K, rows * cols)
+            maps = features
+            if self.pointer_fine_grid:  # the last stage's features upsampled beside the stage before's
+                maps = torch.cat([nn.functional.interpolate(features, scale_factor=2.0), finer], dim=1)
+            weights = self.pointer_head(maps).flatten(2).softmax(dim=-1)  # (N, K, rows * cols)
             pointer = weights @ self.cell_centers.to(weights.dtype)  # (N, K, 2)
         return features.flatten(2).transpose(1, 2), pointer  # (N, rows * cols, C)
 
