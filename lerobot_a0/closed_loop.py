@@ -55,7 +55,7 @@ class Settings:
     robots: tuple[str, ...] = ROBOT_NAMES
     columns: tuple[str, ...] = DEFAULT_COLUMNS
     demo_seeds: int = 30  # demonstrations per task and robot (seeds 0...)
-    pointing_scenes: int = 1000  # pointing scenes per task (seeds 100000...)
+    pointing_scenes: int = 2000  # pointing scenes per task (seeds 100000...)
     replan_scenes: int = 800  # wipe_board scenes after a short first sweep (what a replan sees)
     pointing_steps: int = 4000
     # 0: the pointing checkpoint is the A0 column. Fine-tuning it on the 120 demonstrations lowered

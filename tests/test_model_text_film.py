@@ -183,3 +183,20 @@ def test_a_frozen_image_encoder_is_left_out_of_training():
     loss.backward()
     optimizer.step()
     assert all(torch.equal(a, b) for a, b in zip(before, policy.image_encoder.parameters(), strict=True))
+
+
+def test_a_fine_grid_pointer_draws_its_heat_maps_on_the_stage_before_the_last():
+    encoder = ConvImageEncoder(32, (8, 16), text_dim=6, pointer_points=5, pointer_fine_grid=True)
+    assert encoder.grid == (8, 8)  # the tokens keep the last stage's grid
+    assert encoder.cell_centers.shape == (16 * 16, 2)  # the heat maps have cells half as wide
+    # cell i of 16 over 32 px spans pixels [2i, 2i + 2): centre 2i + 0.5, normalised by 32
+    assert torch.allclose(encoder.cell_centers[16 * 3 + 7], torch.tensor([14.5 / 32, 6.5 / 32]))
+    tokens, pointer = encoder.encode(torch.rand(2, 3, 32, 32), torch.randn(2, 6))
+    assert tokens.shape == (2, 64, 16) and pointer.shape == (2, 5, 2)
+    policy = tiny_policy(
+        conv_text_film=True, contact_pointer=True, pointer_waypoints=5, pointer_fine_grid=True
+    )
+    loss, metrics = policy.forward(random_batch(2))
+    assert torch.isfinite(loss) and metrics["pointer_l1"] > 0
+    with pytest.raises(ValueError, match="pointer_fine_grid reads the last two stages"):
+        ConvImageEncoder(32, (8,), text_dim=6, pointer_points=1, pointer_fine_grid=True)

@@ -59,7 +59,10 @@ class ConvImageEncoder(nn.Module):
     `encode` returns them beside the tokens, the policy supervises them with the waypoint labels and
     hands them to the DiT. A heat map localises far better than attention over tokens at CPU
     scale: with the contact alone (K = 1) the plate a block goes to and the board an eraser wipes
-    stay unlocalised (docs/closed_loop.md).
+    stay unlocalised (docs/closed_loop.md). ``pointer_fine_grid`` draws the heat maps on the grid
+    of the last-but-one stage (cells half as wide; the last stage's features upsampled beside that
+    stage's, a 3x3 head): on held-out wipe_board scenes the contact's mean error fell from 2.6 to
+    1.1 px of 224.
     """
 
     frozen = False
@@ -105,10 +108,9 @@ class ConvImageEncoder(nn.Module):
             raise ValueError("pointer_fine_grid reads the last two stages: give at least two conv_channels.")
         self.pointer_fine_grid = pointer_fine_grid
         pointer_in = channels[-1] + (channels[-2] if pointer_fine_grid else 0)
+        kernel = 3 if pointer_fine_grid else 1
         self.pointer_head = (
-            nn.Conv2d(pointer_in, pointer_points, 3 if pointer_fine_grid else 1, padding=int(pointer_fine_grid))
-            if pointer_points
-            else None
+            nn.Conv2d(pointer_in, pointer_points, kernel, padding=kernel // 2) if pointer_points else None
         )
         self.activation = nn.GELU()
         self.input_size = input_size
@@ -117,7 +119,7 @@ class ConvImageEncoder(nn.Module):
         coords = torch.linspace(-1.0, 1.0, input_size)
         grid_y, grid_x = torch.meshgrid(coords, coords, indexing="ij")
         self.register_buffer("coordinates", torch.stack([grid_x, grid_y])[None], persistent=False)
-        # Cell centres of the last feature map in normalised square coordinates (x / S, pixel
+        # Cell centres of the heat maps' grid in normalised square coordinates (x / S, pixel
         # centres at integers: cell i of g spans input pixels [i S/g, (i+1) S/g)).
         rows, cols = (2 * self.grid[0], 2 * self.grid[1]) if pointer_fine_grid else self.grid
         center_y = ((torch.arange(rows) + 0.5) * input_size / rows - 0.5) / input_size
@@ -148,9 +150,8 @@ class ConvImageEncoder(nn.Module):
             )
         coordinates = self.coordinates.to(images.dtype).expand(len(images), -1, -1, -1)
         features = torch.cat([images * 2.0 - 1.0, coordinates], dim=1)
-        finer = features
         for index, stage in enumerate(self.stages):
-            finer = features
+            finer = features  # the input of the last stage: the last-but-one stage's output
             features = stage(features)
             if self.film is not None:
                 gamma, beta = self.film[index](text).unsqueeze(-1).unsqueeze(-1).chunk(2, dim=1)
