@@ -353,12 +353,17 @@ BASELINE_ARGUMENTS = {
 }
 
 
+BASELINE_PROBE_STEPS = 30  # three logged intervals of 10 steps
+
+
 def baseline_steps(settings: Settings, kind: str, dataset: Path, task: str, seconds: float) -> int:
-    """Steps that fit ``seconds`` of ``lerobot-train`` for this baseline, from a short timed run."""
+    """Steps that fit ``seconds`` of ``lerobot-train`` steps for this baseline: a short run's median
+    logged step time, startup not counted, the same measure as A0's training time."""
     probe = settings.work_dir / "train" / f"_speed_{kind}"
     if probe.exists():
         shutil.rmtree(probe)
-    start = time.perf_counter()
+    log = settings.work_dir / "logs" / f"speed_{kind}.log"
+    arguments = [a for a in BASELINE_ARGUMENTS[kind] if not a.startswith("--log_freq=")]
     _run(
         [
             _bin("lerobot-train"),
@@ -369,15 +374,18 @@ def baseline_steps(settings: Settings, kind: str, dataset: Path, task: str, seco
             f"--batch_size={settings.batch_size}",
             "--policy.push_to_hub=false",
             "--policy.device=cpu",
-            "--steps=20",
+            f"--steps={BASELINE_PROBE_STEPS}",
+            f"--log_freq={BASELINE_PROBE_STEPS // 3}",
             "--save_checkpoint=false",
             "--wandb.enable=false",
-            *BASELINE_ARGUMENTS[kind],
+            *arguments,
         ],
-        settings.work_dir / "logs" / f"speed_{kind}.log",
+        log,
     )
-    per_step = (time.perf_counter() - start) / 20  # startup included: an upper bound per step
     shutil.rmtree(probe, ignore_errors=True)
+    per_step = training_seconds(log, settings.batch_size, 1)
+    if per_step <= 0:
+        raise RuntimeError(f"No samples/s logged by the {kind} speed probe; see {log}.")
     return max(1, int(seconds / per_step))
 
 
@@ -702,7 +710,9 @@ def run(settings: Settings, results_path: Path | None = None) -> dict:
     checkpoints: dict[str, str] = {}
     if needs_a0:
         stage("pointing", write_pointing, settings, data / "pointing")
-        checkpoints["a0"] = train_a0_recipe(stage, settings, "a0", data / "pointing", data / "demos_panda")
+        if "a0" in settings.columns:  # a column not asked for is not trained
+            demos = data / "demos_panda"
+            checkpoints["a0"] = train_a0_recipe(stage, settings, "a0", data / "pointing", demos)
         if "a0_both_robots" in settings.columns:
             # The same recipe on both robots' data: still scenes rendered with each arm, then (if
             # fine-tuning is on) both robots' demonstrations.
@@ -720,7 +730,8 @@ def run(settings: Settings, results_path: Path | None = None) -> dict:
             checkpoints["a0_both_robots"] = train_a0_recipe(
                 stage, settings, "a0_both_robots", data / "pointing_both", data / "demos_both_robots"
             )
-        stage("grounding", measure_grounding, settings, checkpoints["a0"])
+        if "a0" in settings.columns:
+            stage("grounding", measure_grounding, settings, checkpoints["a0"])
     logs = settings.work_dir / "logs"
     a0_seconds = training_seconds(
         logs / "train_a0_pointing.log", settings.batch_size, settings.pointing_steps
@@ -782,12 +793,12 @@ def run(settings: Settings, results_path: Path | None = None) -> dict:
 
 def _stage_count(settings: Settings, needs_a0: bool) -> int:
     count = 1 if needs_a0 or any(c in settings.columns for c in ("diffusion", "act")) else 0
-    if needs_a0:
-        count += (
-            3
-            + (1 if settings.finetune_steps else 0)
-            + ((2 + (2 if settings.finetune_steps else 0)) if "a0_both_robots" in settings.columns else 0)
-        )
+    finetune = 1 if settings.finetune_steps else 0
+    count += 1 if needs_a0 else 0  # the pointing set
+    if "a0" in settings.columns:
+        count += 2 + finetune  # training (+ fine-tuning), grounding
+    if "a0_both_robots" in settings.columns:
+        count += 2 + 2 * finetune  # both robots' scenes, training (+ both robots' demos, fine-tuning)
     baselines = sum(c in settings.columns for c in ("diffusion", "act"))
     count += (1 + len(settings.tasks)) * baselines + (1 if baselines else 0)
     for column in settings.columns:
