@@ -347,10 +347,19 @@ BASELINE_ARGUMENTS = {
         "--policy.pretrained_backbone_weights=null",
         "--policy.dim_model=256",
         "--policy.dim_feedforward=1024",
+        # LeRobot's 1e-5 suits its 100k-step runs; over this budget's ~100 steps it barely moves.
+        "--policy.optimizer_lr=1e-4",
+        "--policy.optimizer_lr_backbone=1e-4",
         "--num_workers=0",
         "--log_freq=20",
     ],
 }
+
+
+def budget_schedule(kind: str, steps: int) -> list[str]:
+    """The learning-rate schedule fitted to the budget's steps: LeRobot's diffusion warms up over
+    500 steps, which would keep its learning rate under a fifth of the peak for the whole run."""
+    return [f"--policy.scheduler_warmup_steps={max(1, steps // 10)}"] if kind == "diffusion" else []
 
 
 BASELINE_PROBE_STEPS = 30  # three logged intervals of 10 steps
@@ -629,6 +638,42 @@ def results_json(settings: Settings, state: StageState, train_budget_s: float) -
     return results
 
 
+def merge_results(previous: dict, new: dict) -> dict:
+    """``previous`` with ``new``'s columns in place of its own: re-measure some columns without
+    running the others again. Per-stage times and training logs are merged (``new`` wins where both
+    ran a stage); ``runs`` names the settings each column was measured with."""
+    for name, before, now, flag in (
+        ("episodes per cell", previous["episodes_per_cell"], new["episodes_per_cell"], "--episodes"),
+        (
+            "first evaluation seed",
+            previous["settings"]["eval_seed"],
+            new["settings"]["eval_seed"],
+            "--eval-seed",
+        ),
+    ):
+        if before != now:
+            raise ValueError(
+                f"Cannot merge results with {now} {name} into a file with {before}: "
+                f"run with {flag} {before} or write a new --results file."
+            )
+    columns = new["settings"]["columns"]
+    old_columns = [c for c in COLUMNS if c in previous]
+    merged = {**previous, **{column: new[column] for column in columns}}
+    merged["episodes_per_column"] = {**previous["episodes_per_column"], **new["episodes_per_column"]}
+    for key in ("training", "stage_seconds", "failures", "failures_per_episode"):
+        merged[key] = {**previous.get(key, {}), **new.get(key, {})}
+    if "a0" in columns:  # grounding and the training budget are the A0 column's
+        for key in ("train_budget_s", "grounding", "grounding_detail"):
+            if key in new:
+                merged[key] = new[key]
+    merged["runs"] = {
+        **previous.get("runs", dict.fromkeys(old_columns, previous["settings"])),
+        **dict.fromkeys(columns, new["settings"]),
+    }
+    merged["settings"] = new["settings"]
+    return merged
+
+
 def _reason_kind(reason: str) -> str:
     return reason.split(" (")[0].split(":")[0]
 
@@ -645,10 +690,11 @@ def markdown_table(results: dict, tasks: tuple[str, ...]) -> str:
         )
     means = [f"**{np.mean([results[c][r][t] for t in tasks]):.0%}**" for c, r in columns]
     lines.append("| mean | " + " | ".join(means) + " | |")
-    lines.append(
-        f"\n{results['episodes_per_cell']} episodes per cell (seeds {results['settings']['eval_seed']}+); "
-        f"A0's training time {results['train_budget_s'] / 60:.1f} min."
+    budget = (
+        f"; A0's training time {results['train_budget_s'] / 60:.1f} min" if results["train_budget_s"] else ""
     )
+    seeds = f"seeds {results['settings']['eval_seed']}+"
+    lines.append(f"\n{results['episodes_per_cell']} episodes per cell ({seeds}){budget}.")
     other = {
         c: n for c, n in results.get("episodes_per_column", {}).items() if n != [results["episodes_per_cell"]]
     }
@@ -688,7 +734,7 @@ def train_a0_recipe(stage, settings: Settings, name: str, pointing: Path, demos:
     return checkpoint
 
 
-def run(settings: Settings, results_path: Path | None = None) -> dict:
+def run(settings: Settings, results_path: Path | None = None, update_results: bool = False) -> dict:
     from tqdm.auto import tqdm
 
     work = settings.work_dir
@@ -756,7 +802,11 @@ def run(settings: Settings, results_path: Path | None = None) -> dict:
         )
         for task in settings.tasks:
             name = f"{kind}_{task}"
-            arguments = [*BASELINE_ARGUMENTS[kind], f"--dataset.episodes={task_episodes(demos, task)}"]
+            arguments = [
+                *BASELINE_ARGUMENTS[kind],
+                *budget_schedule(kind, steps),
+                f"--dataset.episodes={task_episodes(demos, task)}",
+            ]
             checkpoints[name] = stage(f"train/{name}", train, settings, name, demos, arguments, steps)[
                 "checkpoint"
             ]
@@ -785,6 +835,8 @@ def run(settings: Settings, results_path: Path | None = None) -> dict:
     (work / "closed_loop.json").write_text(json.dumps(results, indent=1))
     (work / "closed_loop.md").write_text(markdown_table(results, settings.tasks))
     if results_path is not None:
+        if update_results and results_path.exists():
+            results = merge_results(json.loads(results_path.read_text()), results)
         results_path.parent.mkdir(parents=True, exist_ok=True)
         results_path.write_text(json.dumps(results, indent=1))
         results_path.with_suffix(".md").write_text(markdown_table(results, settings.tasks))
@@ -817,6 +869,11 @@ def main(argv: list[str] | None = None) -> int:
         type=Path,
         default=None,
         help="also write the JSON (and a .md table) here, e.g. benchmarks/results/closed_loop.json",
+    )
+    parser.add_argument(
+        "--update-results",
+        action="store_true",
+        help="replace only this run's columns in the existing --results file and keep the others",
     )
     parser.add_argument("--columns", nargs="+", default=list(DEFAULT_COLUMNS), choices=COLUMNS)
     parser.add_argument("--tasks", nargs="+", default=list(TASK_NAMES), choices=TASK_NAMES)
@@ -853,13 +910,19 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO, format="%(message)s", force=True
     )  # LeRobot's import set a handler
     settings = Settings(
-        **{k: (tuple(v) if isinstance(v, list) else v) for k, v in vars(args).items() if k != "results"}
+        **{
+            k: (tuple(v) if isinstance(v, list) else v)
+            for k, v in vars(args).items()
+            if k not in ("results", "update_results")
+        }
     )
     if settings.robots[0] != "panda":
         parser.error(
             "--robots must start with panda: A0 and the baselines are trained on Panda demonstrations."
         )
-    results = run(settings, args.results)
+    if args.update_results and args.results is None:
+        parser.error("--update-results needs --results: the file whose other columns are kept.")
+    results = run(settings, args.results, args.update_results)
     print(markdown_table(results, settings.tasks))
     return 0
 

@@ -13,6 +13,7 @@ from lerobot_a0.closed_loop import (
     Settings,
     StageState,
     markdown_table,
+    merge_results,
     results_json,
     training_seconds,
 )
@@ -88,6 +89,51 @@ def test_unfinished_columns_are_left_out_of_the_results(tmp_path):
     state = _finished_state(tmp_path, settings)
     del state.results["eval/a0/kinova_gen3/open_drawer"]
     assert set(results_json(settings, state, 0.0)["a0"]) == {"panda"}
+
+
+def test_merging_replaces_only_the_rerun_columns(tmp_path):
+    full = Settings(work_dir=tmp_path / "full", columns=COLUMNS)
+    previous = results_json(full, _finished_state(tmp_path / "full", full), train_budget_s=1480.0)
+    previous["stage_seconds"] = {"pointing": 800.0, "train/a0_pointing": 1500.0, "train/act_wipe_board": 9.0}
+    rerun = Settings(work_dir=tmp_path / "rerun", columns=("a0_both_robots", "act"), baseline_episodes=10)
+    (tmp_path / "rerun").mkdir()
+    state = StageState(tmp_path / "rerun" / "state.json")
+    for robot in ("panda", "kinova_gen3"):
+        for task in TASKS:
+            state.results[f"eval/a0_both_robots/{robot}/{task}"] = {"success_rate": 1.0, "successes": {}}
+    for task in TASKS:
+        state.results[f"eval/act/panda/{task}"] = {
+            "success_rate": 0.5,
+            "successes": dict.fromkeys("0123456789"),
+        }
+    state.results["_seconds"] = {"pointing": 900.0, "train/act_wipe_board": 370.0}
+    new = results_json(rerun, state, train_budget_s=0.0)
+
+    merged = merge_results(previous, new)
+    assert merged["a0_both_robots"]["kinova_gen3"] == dict.fromkeys(TASKS, 1.0)
+    assert merged["act"] == {"panda": dict.fromkeys(TASKS, 0.5)}
+    for kept in ("a0", "oracle", "diffusion", "grounding", "failures", "train_budget_s"):
+        assert merged[kept] == previous[kept]
+    assert (
+        merged["episodes_per_column"]["act"] == [10]
+        and merged["episodes_per_column"]["a0"] == previous["episodes_per_column"]["a0"]
+    )
+    assert merged["stage_seconds"] == {
+        "pointing": 900.0,
+        "train/a0_pointing": 1500.0,
+        "train/act_wipe_board": 370.0,
+    }
+    assert merged["runs"]["a0"]["work_dir"] == str(tmp_path / "full")
+    assert merged["runs"]["act"]["work_dir"] == str(tmp_path / "rerun")
+    assert "| place_object | 25% | 25% | 25% | 25% | 100% | 100% | 25% | 50% | 90% |" in markdown_table(
+        merged, TASKS
+    )
+
+    fewer = {**new, "episodes_per_cell": 10}
+    with pytest.raises(
+        ValueError, match="with 10 episodes per cell into a file with 50: run with --episodes 50"
+    ):
+        merge_results(previous, fewer)
 
 
 def test_settings_are_checked():
