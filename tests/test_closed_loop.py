@@ -243,6 +243,32 @@ def test_training_time_is_the_median_logged_step_time_times_the_steps(tmp_path):
     assert training_seconds(tmp_path / "missing.log", 64, 100) == 0.0
 
 
+def test_baseline_steps_fill_the_budget_at_the_probes_logged_speed(tmp_path, monkeypatch):
+    from lerobot_a0 import closed_loop
+
+    speeds = {"diffusion": "smp/s:16 ... smp/s:32 ... smp/s:32", "act": "no throughput logged"}
+    commands = []
+
+    def fake_probe(command, log):
+        commands.append(command)
+        kind = next(a for a in command if a.startswith("--policy.type=")).split("=")[1]
+        log.parent.mkdir(parents=True, exist_ok=True)
+        log.write_text(speeds[kind])
+        return speeds[kind]
+
+    monkeypatch.setattr(closed_loop, "_run", fake_probe)
+    monkeypatch.setattr(closed_loop, "task_episodes", lambda dataset, task: [0, 1])
+    settings = Settings(work_dir=tmp_path)
+    # 2 s per step at 32 samples/s and batch 64: 370 s of steps is 185 steps, startup not counted
+    assert closed_loop.baseline_steps(settings, "diffusion", tmp_path / "demos", "place_object", 370.0) == 185
+    assert "--log_freq=10" in commands[0] and "--log_freq=20" not in commands[0]
+    with pytest.raises(RuntimeError, match="No samples/s logged by the act speed probe"):
+        closed_loop.baseline_steps(settings, "act", tmp_path / "demos", "place_object", 370.0)
+    # LeRobot's 500 warm-up steps would outlast a 185-step run: a tenth of the steps instead
+    assert closed_loop.budget_schedule("diffusion", 185) == ["--policy.scheduler_warmup_steps=18"]
+    assert closed_loop.budget_schedule("act", 185) == []
+
+
 def test_the_both_robots_set_resumes_every_robots_scenes(tmp_path, monkeypatch):
     """A copy of the first robot's set from a smaller run: its new scenes are written too."""
     from lerobot_a0 import closed_loop
