@@ -43,6 +43,7 @@ A0_PRESET = "a0_tiny"
 # Datasets store each frame's previous frame at the preset's stride (one row per sample: fast loading).
 HISTORY_STRIDE = A0_PRESETS[A0_PRESET]["policy"]["history_stride"]
 A0_LOG_FREQ = 100
+BASELINE_LOG_FREQ = 20
 SAMPLES_PER_S = re.compile(r"smp/s:([\d.]+)")
 
 
@@ -340,7 +341,6 @@ BASELINE_ARGUMENTS = {
         "--policy.noise_scheduler_type=DDIM",
         "--policy.num_inference_steps=10",
         "--num_workers=0",
-        "--log_freq=20",
     ],
     "act": [
         "--policy.type=act",
@@ -351,7 +351,6 @@ BASELINE_ARGUMENTS = {
         "--policy.optimizer_lr=1e-4",
         "--policy.optimizer_lr_backbone=1e-4",
         "--num_workers=0",
-        "--log_freq=20",
     ],
 }
 
@@ -372,7 +371,6 @@ def baseline_steps(settings: Settings, kind: str, dataset: Path, task: str, seco
     if probe.exists():
         shutil.rmtree(probe)
     log = settings.work_dir / "logs" / f"speed_{kind}.log"
-    arguments = [a for a in BASELINE_ARGUMENTS[kind] if not a.startswith("--log_freq=")]
     _run(
         [
             _bin("lerobot-train"),
@@ -387,7 +385,7 @@ def baseline_steps(settings: Settings, kind: str, dataset: Path, task: str, seco
             f"--log_freq={BASELINE_PROBE_STEPS // 3}",
             "--save_checkpoint=false",
             "--wandb.enable=false",
-            *arguments,
+            *BASELINE_ARGUMENTS[kind],
         ],
         log,
     )
@@ -757,8 +755,9 @@ def run(settings: Settings, results_path: Path | None = None, update_results: bo
     if needs_a0:
         stage("pointing", write_pointing, settings, data / "pointing")
         if "a0" in settings.columns:  # a column not asked for is not trained
-            demos = data / "demos_panda"
-            checkpoints["a0"] = train_a0_recipe(stage, settings, "a0", data / "pointing", demos)
+            checkpoints["a0"] = train_a0_recipe(
+                stage, settings, "a0", data / "pointing", data / "demos_panda"
+            )
         if "a0_both_robots" in settings.columns:
             # The same recipe on both robots' data: still scenes rendered with each arm, then (if
             # fine-tuning is on) both robots' demonstrations.
@@ -805,6 +804,7 @@ def run(settings: Settings, results_path: Path | None = None, update_results: bo
             arguments = [
                 *BASELINE_ARGUMENTS[kind],
                 *budget_schedule(kind, steps),
+                f"--log_freq={BASELINE_LOG_FREQ}",
                 f"--dataset.episodes={task_episodes(demos, task)}",
             ]
             checkpoints[name] = stage(f"train/{name}", train, settings, name, demos, arguments, steps)[
