@@ -113,8 +113,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
 
+    from lerobot_a0.benchmarks.tabletop.grounding import (
+        grounding_report,
+        grounding_scenes,
+        predict_first_waypoints,
+    )
     from lerobot_a0.sim.config import TASK_NAMES
-    from lerobot_a0.sim.grounding import grounding_report, grounding_scenes, predict_first_waypoints
 
     if not args.checkpoint and args.dataset is None:
         parser.error("give --dataset (train variants) or --checkpoint LABEL=DIR (measure checkpoints)")
@@ -125,12 +129,12 @@ def main(argv: list[str] | None = None) -> int:
     }
     scenes = scenes_by_robot[args.robot[0]]
     if args.checkpoint:
-        from lerobot_a0.closed_loop import load_policy
+        from lerobot_a0.checkpoints import load_checkpoint
 
         results = {"held_out_seeds": args.held_out_seeds, "robots": args.robot, "checkpoints": {}}
         for spec in args.checkpoint:
             label, _, folder = spec.partition("=")
-            policy = load_policy(folder)
+            policy, _ = load_checkpoint(folder)
             for robot, robot_scenes in scenes_by_robot.items():
                 report = grounding_report(robot_scenes, predict_first_waypoints(policy, robot_scenes))
                 name = label if len(args.robot) == 1 else f"{label} ({robot})"

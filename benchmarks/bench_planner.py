@@ -47,7 +47,7 @@ def main() -> None:
             for seed in range(args.seeds):
                 observation, _ = env.reset(seed=seed)
                 start = time.perf_counter()
-                plan = expert.plan(observation)
+                plan = expert.execution_plan(observation)
                 plan_ms.append(1e3 * (time.perf_counter() - start))
                 steps.append(len(plan.actions))
                 poses = np.stack([kinematics.forward(q) for q in plan.actions[:, :7].astype(np.float64)])

@@ -1,8 +1,9 @@
 """Training throughput of `lerobot-train` on recorded a0_tabletop demonstrations.
 
-Runs LeRobot's own trainer for a few steps on each dataset / worker setting and reads its log
-(``smp/s``, ``updt_s``, ``data_s``; the first log interval is warm-up and skipped). Compares frames
-stored at full size (224 x 224 PNG) with frames stored at the model's input size
+Runs LeRobot's own trainer for a few steps on each dataset / worker setting and reads its logged
+metrics (samples/s, update and data-loading seconds, as `lerobot_a0.benchmarks.logged_train`
+writes them; the first log interval is warm-up and skipped). Compares frames stored at full size
+(224 x 224 PNG) with frames stored at the model's input size
 (``lerobot-a0-record --frame-size 64``), which the model letterboxes to the same 64 x 64 input, and
 the previous frame from LeRobot's observation delta indices with the previous frame stored beside
 each frame (``--history-stride 2``, ``--policy.previous_frame_source=stored``).
@@ -18,16 +19,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from lerobot_a0.benchmarks.training import lerobot_train, read_metrics
+
 ROOT = Path(__file__).resolve().parents[1]
-LOG_LINE = re.compile(r"step:(\S+).*?updt_s:([\d.]+).*?data_s:([\d.]+)")
-SAMPLES_PER_S = re.compile(r"smp/s:([\d.]+)")
 
 
 def run_training(
@@ -40,10 +40,9 @@ def run_training(
     previous_frame_source: str,
 ) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
+        metrics = Path(tmp) / "metrics.jsonl"
         command = [
-            sys.executable,
-            "-m",
-            "lerobot.scripts.lerobot_train",
+            *lerobot_train(metrics),
             f"--config_path={config}",
             "--dataset.repo_id=lerobot_a0/bench",
             f"--dataset.root={dataset}",
@@ -61,15 +60,15 @@ def run_training(
         start = time.perf_counter()
         result = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
         wall = time.perf_counter() - start
+        rows = read_metrics(metrics)[1:]  # skip warm-up
     if result.returncode != 0:
         raise RuntimeError(f"lerobot-train failed on {dataset}:\n{result.stderr[-3000:]}")
-    output = result.stdout + result.stderr
-    lines = [line for line in output.splitlines() if LOG_LINE.search(line)][1:]  # skip warm-up
-    if not lines:
+    if not rows:
+        output = result.stdout + result.stderr
         raise RuntimeError(f"No log line after warm-up; use --steps >= 2 * --log-freq.\n{output[-2000:]}")
-    rates = [float(SAMPLES_PER_S.search(line).group(1)) for line in lines if SAMPLES_PER_S.search(line)]
-    update = [float(LOG_LINE.search(line).group(2)) for line in lines]
-    data = [float(LOG_LINE.search(line).group(3)) for line in lines]
+    rates = [row["samples_per_s"] for row in rows]
+    update = [row["update_s"] for row in rows]
+    data = [row["dataloading_s"] for row in rows]
     return {
         "samples_per_s": sum(rates) / len(rates),
         "update_s": sum(update) / len(update),

@@ -29,9 +29,8 @@ TASK = "wipe_board"
 def noisy_ground_truth_episode(robot: str, seed: int, sigma: float, episode_length: int) -> bool:
     """One episode planned from the ground-truth waypoints + N(0, sigma^2) pixels at every plan."""
     import torch
-    from lerobot.envs.utils import preprocess_observation
 
-    from lerobot_a0.closed_loop import _as_batch_of_one
+    from lerobot_a0.benchmarks.tabletop.evaluation import observation_batch
     from lerobot_a0.planner import make_planner
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ground_truth_waypoints
@@ -47,8 +46,7 @@ def noisy_ground_truth_episode(robot: str, seed: int, sigma: float, episode_leng
             if not queue:
                 truth = ground_truth_waypoints(env)
                 noisy = np.clip(truth + rng.normal(0.0, sigma, truth.shape) / [width, height], 0.0, 1.0)
-                batch = preprocess_observation(_as_batch_of_one(observation))
-                batch["task"] = [env.task_description]
+                batch = observation_batch(observation, env.task_description)
                 actions = planner.plan(torch.as_tensor(noisy, dtype=torch.float32)[None], batch)
                 queue = list(actions[0])
             observation, _, terminated, truncated, info = env.step(queue.pop(0).numpy())
@@ -62,13 +60,13 @@ def noisy_ground_truth_episode(robot: str, seed: int, sigma: float, episode_leng
 def first_frame_errors(checkpoint: str, scenes: int, eval_seed: int) -> dict:
     """Per-waypoint errors (px of the env frame) of the pointer and of the sampled waypoints."""
     import torch
-    from lerobot.envs.utils import preprocess_observation
 
-    from lerobot_a0.closed_loop import _as_batch_of_one, load_policy
+    from lerobot_a0.benchmarks.tabletop.evaluation import observation_batch
+    from lerobot_a0.checkpoints import load_checkpoint
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ground_truth_waypoints
 
-    policy = load_policy(checkpoint)
+    policy, _ = load_checkpoint(checkpoint)
     captured = {}
     sample = policy.sample_waypoints
 
@@ -84,8 +82,7 @@ def first_frame_errors(checkpoint: str, scenes: int, eval_seed: int) -> dict:
             observation, _ = env.reset(seed=seed)
             height, width = env.image_size
             truth = ground_truth_waypoints(env)
-            batch = preprocess_observation(_as_batch_of_one(observation))
-            batch["task"] = [env.task_description]
+            batch = observation_batch(observation, env.task_description)
             torch.manual_seed(seed)
             sampled = policy.predict_waypoints(batch)[0].numpy()
             sample_errors.append(np.linalg.norm((sampled - truth) * [width, height], axis=1))

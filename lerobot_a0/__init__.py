@@ -2,7 +2,7 @@
 
 Importing the package registers with LeRobot the ``a0`` policy type, the ``a0_oracle`` policy type
 (the planner fed ground-truth waypoints), the ``a0_tabletop`` / ``a0_tabletop_oracle`` envs and the
-``a0_franka`` robot type (franky-control is imported only when it connects).
+``a0_franka`` / ``a0_so101`` robot types (franky-control is imported only when it connects).
 """
 
 __version__ = "0.1.0"
@@ -10,6 +10,5 @@ from . import (
     configuration_a0,  # registers policy type "a0"
     configuration_oracle,  # registers policy type "a0_oracle"
     hardware,  # registers robot types "a0_franka" and "a0_so101"
-    sim,  # registers env type "a0_tabletop" and gym id "lerobot_a0/A0Tabletop-v0"
+    sim,  # registers env types "a0_tabletop" / "a0_tabletop_oracle" and their gym ids
 )
-from .sim import experts  # registers env type "a0_tabletop_oracle"

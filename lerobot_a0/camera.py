@@ -124,6 +124,27 @@ def project(
         return homogeneous[:, :2] / homogeneous[:, 2:3], in_camera[:, 2]
 
 
+def project_distorted(
+    points: np.ndarray, intrinsics: np.ndarray, distortion: np.ndarray, camera_to_world: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """`project` through OpenCV's lens model (``distortion`` = k1, k2, p1, p2[, k3, ...], as a
+    calibration file holds them): the pixels a real, uncorrected frame shows the points at."""
+    distortion = np.asarray(distortion, dtype=np.float64).ravel()
+    pixels, depth = project(points, intrinsics, camera_to_world)
+    if not distortion.any():
+        return pixels, depth
+    import cv2
+
+    in_camera = transform_points(np.linalg.inv(camera_to_world), np.atleast_2d(points))
+    ahead = depth > 0  # OpenCV's model folds points behind the camera back onto the image
+    if ahead.any():
+        distorted, _ = cv2.projectPoints(
+            in_camera[ahead], np.zeros(3), np.zeros(3), np.asarray(intrinsics, np.float64), distortion
+        )
+        pixels[ahead] = distorted.reshape(-1, 2)
+    return pixels, depth
+
+
 def deproject(
     pixels: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, camera_to_world: np.ndarray | None = None
 ) -> np.ndarray:
@@ -142,9 +163,14 @@ def uv_to_pixels(uv: np.ndarray, width: int, height: int) -> np.ndarray:
     return np.asarray(uv, dtype=np.float64) * np.array([width, height], dtype=np.float64)
 
 
-def pixels_to_uv(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Pixel coordinates (x, y) -> normalised (u, v) = (x / W, y / H), float64."""
-    return np.asarray(pixels, dtype=np.float64) / np.array([width, height], dtype=np.float64)
+def pixels_to_uv(
+    pixels: np.ndarray, width: int, height: int, *, clip: bool = False, dtype=np.float64
+) -> np.ndarray:
+    """Pixel coordinates (x, y) -> normalised (u, v) = (x / W, y / H), computed in float64 and
+    returned as ``dtype`` (waypoint labels are stored as float32). ``clip``: a point off the image
+    lands on its border ([0, 1]), as the simulator's labels keep a point that left the frame."""
+    uv = np.asarray(pixels, dtype=np.float64) / np.array([width, height], dtype=np.float64)
+    return (np.clip(uv, 0.0, 1.0) if clip else uv).astype(dtype, copy=False)
 
 
 def inside_image(pixels: np.ndarray, width: int, height: int) -> np.ndarray:

@@ -17,12 +17,13 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig, DiffuserSchedulerConfig
 
 from .data.contract import DEFAULT_NUM_WAYPOINTS, IMAGES_PREFIX, WAYPOINTS, WAYPOINTS_MASK, previous_image_key
-from .model.dit import RMS_NORM_VARIANTS
 
 VISION_ENCODERS = ("conv", "siglip")
 PREVIOUS_FRAME_SOURCES = ("delta", "stored")
 CONVENTIONS = ("project", "official")
 FRAMES_WITHOUT_POA = ("current", "both")
+# RMSNorm statistics: the mean square, or the unbiased variance of timm 1.0.3 (the official weights).
+RMS_NORM_VARIANTS = ("standard", "variance")
 
 _PAPER_POLICY = {
     "num_waypoints": 5,
@@ -306,6 +307,20 @@ class A0Config(PreTrainedConfig):
         super().__post_init__()
         self.conv_channels = tuple(self.conv_channels)
         self.optimizer_betas = tuple(self.optimizer_betas)
+        problems = [
+            *self._history_problems(),
+            *self._augmentation_problems(),
+            *self._option_problems(),
+            *self._encoder_problems(),
+            *self._network_problems(),
+        ]
+        if problems:
+            raise ValueError("Invalid A0Config: " + "; ".join(problems) + ".")
+
+    # Validation, one group of settings each: every problem is reported at once ---------------
+
+    def _history_problems(self) -> list[str]:
+        """The waypoints, the previous frame and how training hides it."""
         problems = []
         if self.num_waypoints < 1:
             problems.append(f"num_waypoints must be >= 1, got {self.num_waypoints}")
@@ -321,6 +336,11 @@ class A0Config(PreTrainedConfig):
                 f"{self.previous_frame_drop_prob} with previous_frame_blank_prob "
                 f"{self.previous_frame_blank_prob}"
             )
+        return problems
+
+    def _augmentation_problems(self) -> list[str]:
+        """The crop and rotation of training frames."""
+        problems = []
         for name in ("augment_crop_prob", "augment_rotation_prob"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 problems.append(f"{name} must be in [0, 1], got {getattr(self, name)}")
@@ -332,6 +352,11 @@ class A0Config(PreTrainedConfig):
             problems.append(
                 f"augment_max_rotation_degrees must be in [0, 180], got {self.augment_max_rotation_degrees}"
             )
+        return problems
+
+    def _option_problems(self) -> list[str]:
+        """Settings that name one of a few choices, and the convention's encoder."""
+        problems = []
         if self.previous_frame_source not in PREVIOUS_FRAME_SOURCES:
             problems.append(
                 f"previous_frame_source must be one of {PREVIOUS_FRAME_SOURCES}, got "
@@ -354,6 +379,11 @@ class A0Config(PreTrainedConfig):
             )
         if self.vision_encoder not in VISION_ENCODERS:
             problems.append(f"vision_encoder must be one of {VISION_ENCODERS}, got {self.vision_encoder!r}")
+        return problems
+
+    def _encoder_problems(self) -> list[str]:
+        """The conv encoder's text conditioning and waypoint pointer."""
+        problems = []
         if self.conv_text_film and self.vision_encoder != "conv":
             problems.append(f"conv_text_film needs vision_encoder='conv', got {self.vision_encoder!r}")
         if self.contact_pointer and not self.conv_text_film:
@@ -367,6 +397,11 @@ class A0Config(PreTrainedConfig):
                 f"pointer_waypoints must be 1 (the contact point) or num_waypoints={self.num_waypoints}, got "
                 f"{self.pointer_waypoints}"
             )
+        return problems
+
+    def _network_problems(self) -> list[str]:
+        """The transformer, the diffusion, the loss weights and the precisions."""
+        problems = []
         if self.prediction_type not in PREDICTION_TYPES:
             problems.append(
                 f"prediction_type must be one of {PREDICTION_TYPES}, got {self.prediction_type!r}"
@@ -382,8 +417,7 @@ class A0Config(PreTrainedConfig):
         for name in ("encoder_dtype", "dtype"):
             if getattr(self, name) not in ("float32", "bfloat16", "float16"):
                 problems.append(f"{name} must be float32, bfloat16 or float16, got {getattr(self, name)!r}")
-        if problems:
-            raise ValueError("Invalid A0Config: " + "; ".join(problems) + ".")
+        return problems
 
     # LeRobot hooks ---------------------------------------------------------------------------
 

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checkpoints import load_checkpoint
 from .data.contract import (
     IMAGES_PREFIX,
     TASK,
@@ -38,7 +39,6 @@ from .data.contract import (
     WAYPOINTS_MASK,
     camera_names,
     original_image_size,
-    record_original_image_size,  # noqa: F401 - re-exported for scripts that imported it from here
 )
 from .data.writer import load_split
 from .model.metrics import WaypointErrors
@@ -61,33 +61,6 @@ class DatasetResult:
     mean_distance_px: float
     grid: str | None = None
     notes: list[str] = field(default_factory=list)
-
-
-# --------------------------------------------------------------------------- loading
-def load_checkpoint(path: str | Path, device: str):
-    """(policy, preprocessor) from a ``pretrained_model`` folder, on ``device``, in eval mode."""
-    # LeRobot's policy stack loads only when a checkpoint does: `--help` and the metrics stay light.
-    from lerobot.policies.factory import make_pre_post_processors
-
-    from .modeling_a0 import A0Policy
-
-    path = Path(path)
-    if not (path / "config.json").is_file():
-        raise FileNotFoundError(
-            f"{path} is not an A0 checkpoint (no config.json); pass a pretrained_model folder such as "
-            "outputs/train/<run>/checkpoints/last/pretrained_model."
-        )
-    policy = A0Policy.from_pretrained(str(path))
-    policy.config.device = device
-    policy.to(device).eval()
-    overrides = {"device_processor": {"device": device}}
-    if (path / "policy_preprocessor.json").is_file():
-        preprocessor, _ = make_pre_post_processors(
-            policy.config, pretrained_path=str(path), preprocessor_overrides=overrides
-        )
-    else:  # a bare save_pretrained(): A0 normalises nothing, so fresh processors are equivalent
-        preprocessor, _ = make_pre_post_processors(policy.config)
-    return policy, preprocessor
 
 
 def split_episodes(root: Path, split: str) -> tuple[list[int] | None, str | None]:

@@ -10,9 +10,10 @@ Batches are LeRobot's: ``observation.images.<camera>`` float (B, 3, H, W) in [0,
 (B, 2, 3, H, W) = [previous, current] from the trainer's observation delta indices), ``task`` a
 list of instructions, and for training ``observation.waypoints`` / ``observation.waypoints_mask``.
 
-How frames and waypoints meet the network follows ``config.convention``: the project's letterbox
-and [-1, 1] diffusion space, or the official A0 code's top-left padding, SigLIP preprocessing and
-[0, 1] waypoints (`lerobot_a0.model.official`, used by checkpoints from ``lerobot-a0-import``).
+How frames and waypoints meet the network follows ``config.convention``, one object chosen at
+construction (`lerobot_a0.model.conventions`): the project's letterbox and [-1, 1] diffusion
+space, or the official A0 code's top-left padding, SigLIP preprocessing and [0, 1] waypoints
+(used by checkpoints from ``lerobot-a0-import``).
 """
 
 from __future__ import annotations
@@ -33,11 +34,12 @@ from .data.contract import (
     previous_image_key,
     stored_history_stride,
 )
+from .letterbox import Letterbox
 from .model.augmentation import CropRotateAugmentation
 from .model.card import render_model_card
-from .model.conditioning import blank_like, position_offset_tokens, split_frames
+from .model.conditioning import position_offset_tokens, split_frames
+from .model.conventions import make_frame_convention
 from .model.diffusion import (
-    from_diffusion_space,
     make_sample_scheduler,
     make_train_scheduler,
     predicted_clean_sample,
@@ -46,9 +48,7 @@ from .model.diffusion import (
     training_target,
 )
 from .model.factory import make_image_encoder, make_network, make_text_encoder
-from .model.geometry import Letterbox
 from .model.metrics import waypoint_mae_px
-from .model.official import OfficialFramePreprocessor, uniform_blank
 from .model.text import TextConditioner, mean_of_valid_tokens
 from .planner import make_planner
 
@@ -94,16 +94,6 @@ class A0Policy(PreTrainedPolicy):
         self.image_encoder = (
             image_encoder if image_encoder is not None else make_image_encoder(config, self.text.token_dim)
         )
-        # The official convention: SigLIP's own preprocessing of top-left padded native frames.
-        self.official_frames = (
-            OfficialFramePreprocessor(
-                self.image_encoder.input_size,
-                getattr(self.image_encoder, "mean", (0.5, 0.5, 0.5)),
-                getattr(self.image_encoder, "std", (0.5, 0.5, 0.5)),
-            )
-            if config.convention == "official"
-            else None
-        )
         self.model = make_network(
             config,
             text_dim=self.text.token_dim,
@@ -113,6 +103,8 @@ class A0Policy(PreTrainedPolicy):
         if config.freeze_image_encoder and isinstance(self.image_encoder, torch.nn.Module):
             self.image_encoder.requires_grad_(False)
         self.letterbox = Letterbox(height, width, self.image_encoder.input_size)
+        # How frames and waypoints meet the network: the project's letterbox or the official code's.
+        self.frame_convention = make_frame_convention(config.convention, self.image_encoder, self.letterbox)
         self.augmentation = CropRotateAugmentation(
             config.augment_crop_prob,
             config.augment_crop_scale,
@@ -147,6 +139,11 @@ class A0Policy(PreTrainedPolicy):
         self._frames: deque[Tensor] = deque(maxlen=self.config.history_stride + 1)
         self.planner.reset()
 
+    @property
+    def queued_actions(self) -> int:
+        """Actions of the current plan not yet returned by `select_action` (0: the next call plans)."""
+        return len(self._action_queue)
+
     def forward(self, batch: dict, reduction: str = "mean") -> tuple[Tensor, dict]:
         """Diffusion loss on the batch's waypoint labels: a scalar (``reduction="mean"``, averaged
         over supervised elements) or per-sample losses (``"none"``), and logging metrics."""
@@ -163,7 +160,7 @@ class A0Policy(PreTrainedPolicy):
             previous = self._drop_previous_frames(current, previous)
         conditions = self._conditioning(current, previous, texts)
 
-        clean = self._to_model_space(waypoints)
+        clean = self.frame_convention.to_model_space(waypoints)
         noise = torch.randn_like(clean)
         timesteps = torch.randint(0, self.config.num_train_timesteps, (len(clean),), device=clean.device)
         noisy = self.train_scheduler.add_noise(clean, noise, timesteps)
@@ -186,7 +183,7 @@ class A0Policy(PreTrainedPolicy):
 
         with torch.no_grad():
             estimate = predicted_clean_sample(self.train_scheduler, output.detach(), noisy, timesteps)
-            estimate_uv = self._from_model_space(estimate).clamp(0.0, 1.0)
+            estimate_uv = self.frame_convention.from_model_space(estimate).clamp(0.0, 1.0)
             _, height, width = self.config.image_shape
             mae, first_mae = waypoint_mae_px(estimate_uv, waypoints, mask, width, height)
         metrics = {
@@ -240,7 +237,7 @@ class A0Policy(PreTrainedPolicy):
         points = sample(
             self.sample_scheduler, denoise, noise.to(image_tokens.device), self.config.num_inference_steps
         )
-        return self._from_model_space(points).clamp(0.0, 1.0)
+        return self.frame_convention.from_model_space(points).clamp(0.0, 1.0)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict, noise: Tensor | None = None) -> Tensor:
@@ -308,7 +305,8 @@ class A0Policy(PreTrainedPolicy):
             cameras = sorted(k for k in batch if k.startswith(IMAGES_PREFIX))
             raise KeyError(f"A0 needs camera frames at {key!r}; the batch has {cameras or 'no images'}.")
         expected = self.config.image_shape
-        if images.ndim not in (4, 5) or not self._same_model_input(tuple(images.shape[-3:])):
+        shape = tuple(images.shape[-3:])
+        if images.ndim not in (4, 5) or (shape != expected and not self.frame_convention.accepts(shape)):
             raise ValueError(
                 f"{key}: expected frames of shape {expected} (channels, height, width) as in the policy's "
                 "input features (or of any size with that aspect ratio), with a leading batch (and "
@@ -385,51 +383,21 @@ class A0Policy(PreTrainedPolicy):
         draw = torch.rand(len(current), device=current.device)
         blank = draw < self.config.previous_frame_blank_prob
         drop = ~blank & (draw < self.config.previous_frame_blank_prob + self.config.previous_frame_drop_prob)
-        if self.official_frames is not None:  # a uniform grey at the encoder's mean, as officially
-            blank_frames = uniform_blank(previous, self.official_frames.mean)
-        else:
-            blank_frames = blank_like(previous)
+        blank_frames = self.frame_convention.blank(previous)
         previous = torch.where(blank.view(-1, 1, 1, 1), blank_frames, previous)
         return torch.where(drop.view(-1, 1, 1, 1), current, previous)
-
-    def _same_model_input(self, shape: tuple[int, ...]) -> bool:
-        """Frames of another size letterbox onto the same model input when their aspect ratio fits
-        (e.g. a dataset stored at the model's input size, evaluated on the env's full-size frames)."""
-        channels, height, width = shape
-        if (channels, height, width) == self.config.image_shape:
-            return True
-        if self.official_frames is not None:  # padded to a square at any native size
-            return channels == 3
-        size = self.image_encoder.input_size
-        return channels == 3 and Letterbox(height, width, size).resized_hw == self.letterbox.resized_hw
-
-    def _letterbox_for(self, images: Tensor) -> Letterbox:
-        height, width = images.shape[-2:]
-        if (height, width) == (self.letterbox.height, self.letterbox.width):
-            return self.letterbox
-        return Letterbox(height, width, self.image_encoder.input_size)
-
-    def _encode_images(self, images: Tensor, pooled_text: Tensor | None) -> tuple[Tensor, Tensor | None]:
-        """Tokens of the frames and, with a waypoint pointer, its estimates (square coordinates)."""
-        if self.official_frames is not None:
-            return self.image_encoder.from_pixel_values(self.official_frames(images)), None
-        pixels = self._letterbox_for(images).images(images)
-        if getattr(self.image_encoder, "text_conditioned", False):
-            repeats = len(pixels) // len(pooled_text)  # current and previous frames share the words
-            return self.image_encoder.encode(pixels, pooled_text.repeat(repeats, 1))
-        return self.image_encoder(pixels), None
 
     def _conditioning(self, current: Tensor, previous: Tensor, texts: list[str]) -> Conditions:
         text_tokens, text_mask = self.text(texts, current.device)
         pooled = mean_of_valid_tokens(text_tokens, text_mask)
         if not self.config.uses_previous_frame:  # POA off, current frame alone
-            tokens, pointer = self._encode_images(current, pooled)
+            tokens, pointer = self.frame_convention.encode(current, pooled)
             return Conditions(text_tokens, text_mask, position_offset_tokens(tokens, None), pointer)
         if previous is current:  # a single frame is its own previous frame: encode it once
-            current_tokens, pointer = self._encode_images(current, pooled)
+            current_tokens, pointer = self.frame_convention.encode(current, pooled)
             previous_tokens = current_tokens
         else:
-            tokens, pointer = self._encode_images(torch.cat([current, previous]), pooled)
+            tokens, pointer = self.frame_convention.encode(torch.cat([current, previous]), pooled)
             current_tokens, previous_tokens = tokens.split(len(current))
             pointer = pointer[: len(current)] if pointer is not None else None  # the current frame's
         image_tokens = self._frame_pair_tokens(current_tokens, previous_tokens)
@@ -455,7 +423,7 @@ class A0Policy(PreTrainedPolicy):
                 "conv encoder is FiLM-conditioned on the text (conv_text_film): use predict_waypoints."
             )
         frames = self._checked_frames(self.config.image_key, frames)
-        tokens, _ = self._encode_images(frames, None)
+        tokens, _ = self.frame_convention.encode(frames, None)
         return tokens
 
     @torch.no_grad()
@@ -471,19 +439,6 @@ class A0Policy(PreTrainedPolicy):
             return Conditions(text_tokens, text_mask, current_tokens)
         previous_tokens = current_tokens if previous_tokens is None else previous_tokens
         return Conditions(text_tokens, text_mask, self._frame_pair_tokens(current_tokens, previous_tokens))
-
-    def _to_model_space(self, waypoints: Tensor) -> Tensor:
-        """(u, v) of the original frame -> the space the network diffuses in: [-1, 1] of the
-        letterboxed square (project), or the (u, v) themselves (official)."""
-        if self.official_frames is not None:
-            return waypoints
-        return to_diffusion_space(self.letterbox.to_square(waypoints))
-
-    def _from_model_space(self, points: Tensor) -> Tensor:
-        """Exact inverse of `_to_model_space` (not clamped)."""
-        if self.official_frames is not None:
-            return points
-        return self.letterbox.from_square(from_diffusion_space(points))
 
     def _denoise(self, noisy: Tensor, timesteps: Tensor, conditions: Conditions) -> Tensor:
         pointer = None if conditions.pointer is None else to_diffusion_space(conditions.pointer)

@@ -4,7 +4,7 @@ Pre: rename observations -> add batch dim -> to device -> normalise; post: unnor
 Every feature uses IDENTITY normalisation (see `A0Config.normalization_mapping`): images stay in
 [0, 1] (the encoders normalise for themselves), waypoints stay normalised (u, v), state and actions
 pass through raw. The resize/pad of frames and the inverse mapping of waypoints live in the model
-(`lerobot_a0.model.geometry.Letterbox`) so training, ``predict_waypoints`` and ``select_action`` share
+(`lerobot_a0.letterbox.Letterbox`) so training, ``predict_waypoints`` and ``select_action`` share
 them whatever pipeline feeds the policy. Keeping the stock step names matters: lerobot-eval
 overrides ``device_processor`` and ``rename_observations_processor`` by name.
 """

@@ -1,4 +1,5 @@
-"""Waypoints drawn on their frames: the grids of ``lerobot-a0-eval`` and ``lerobot-a0-quickstart``."""
+"""Waypoints drawn on their frames: one drawing (`draw_waypoints`) for the grids of ``lerobot-a0-eval``
+and ``lerobot-a0-quickstart``, the benchmarks' GIFs and task pictures, and the deployment preview."""
 
 from __future__ import annotations
 
@@ -11,6 +12,35 @@ import numpy as np
 
 TRUE_COLOR, PREDICTED_COLOR = (40, 220, 40), (235, 40, 40)
 CAPTION_HEIGHT = 14
+OUTLINE = (0, 0, 0)
+Color = tuple[int, int, int]
+
+
+def draw_waypoints(
+    draw,
+    points_xy: Sequence[tuple[float, float]],
+    color: Color | Sequence[Color],
+    *,
+    line_width: int = 2,
+    line_color: Color | None = None,
+    contact_radius: float = 5,
+    radius: float = 3,
+    outline: Color | None = OUTLINE,
+    numbered: bool = False,
+) -> None:
+    """Waypoints in pixels on a ``PIL.ImageDraw``: a line through them, then a dot each, the contact
+    point (the first) larger. ``color`` is one color or one per waypoint (the line takes the first,
+    or ``line_color``); ``numbered`` writes each waypoint's index beside its dot."""
+    points = [(float(x), float(y)) for x, y in points_xy]
+    colors = [color] * len(points) if isinstance(color[0], int) else list(color)
+    if len(points) > 1 and line_width > 0:
+        draw.line(points, fill=line_color or colors[0], width=line_width)
+    for k, (x, y) in enumerate(points):
+        r = contact_radius if k == 0 else radius
+        fill = colors[min(k, len(colors) - 1)]
+        draw.ellipse((x - r, y - r, x + r, y + r), fill=fill, outline=outline)
+        if numbered:
+            draw.text((x + r + 1, y - 2 * r), str(k), fill=fill)
 
 
 @dataclass
@@ -51,11 +81,7 @@ def draw_waypoint_grid(
                 for (u, v), keep in zip(points, drawn, strict=True)
                 if keep
             ]
-            if len(xy) > 1:
-                draw.line(xy, fill=color, width=2)
-            for k, (x, y) in enumerate(xy):
-                r = 5 if k == 0 else 3
-                draw.ellipse((x - r, y - r, x + r, y + r), fill=color, outline=(0, 0, 0))
+            draw_waypoints(draw, xy, color)
         x0, y0 = (n % columns) * tile, (n // columns) * (tile + CAPTION_HEIGHT)
         sheet.paste(canvas, (x0, y0))
         ImageDraw.Draw(sheet).text((x0 + 2, y0 + tile), sample.task[:40], fill=(0, 0, 0))

@@ -8,15 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from lerobot_a0.closed_loop import (
-    COLUMNS,
-    Settings,
-    StageState,
-    markdown_table,
-    merge_results,
-    results_json,
-    training_seconds,
-)
+from lerobot_a0.benchmarks.stages import StageState
+from lerobot_a0.benchmarks.tabletop.results import markdown_table, merge_results, results_json
+from lerobot_a0.benchmarks.tabletop.settings import COLUMNS, Settings
+from lerobot_a0.benchmarks.training import metrics_path, training_seconds
 
 TASKS = ("place_object", "open_drawer", "press_button", "wipe_board")
 
@@ -149,7 +144,7 @@ def test_settings_are_checked():
 
 @pytest.mark.parametrize(("column", "expected"), [("a0", 50), ("diffusion", 10), ("act", 10)])
 def test_baseline_cells_can_run_fewer_episodes(tmp_path, monkeypatch, column, expected):
-    from lerobot_a0 import closed_loop
+    from lerobot_a0.benchmarks.tabletop import evaluation
 
     def fake_lerobot_eval(command, log):
         episodes = int(next(a for a in command if a.startswith("--eval.n_episodes=")).split("=")[1])
@@ -160,11 +155,10 @@ def test_baseline_cells_can_run_fewer_episodes(tmp_path, monkeypatch, column, ex
             "overall": {"eval_ep_s": 1.0},
         }
         (output / "eval_info.json").write_text(json.dumps(info))
-        return ""
 
-    monkeypatch.setattr(closed_loop, "_run", fake_lerobot_eval)
+    monkeypatch.setattr(evaluation, "run_command", fake_lerobot_eval)
     settings = Settings(work_dir=tmp_path, baseline_episodes=10)
-    cell = closed_loop.evaluate_cell(settings, column, "panda", "press_button", str(tmp_path / "ckpt"))
+    cell = evaluation.evaluate_cell(settings, column, "panda", "press_button", str(tmp_path / "ckpt"))
     assert len(cell["successes"]) == expected and cell["success_rate"] == pytest.approx(1 / expected)
     assert min(cell["successes"]) == "1000"
 
@@ -180,7 +174,7 @@ def test_closed_loop_end_to_end_on_a_tiny_budget_and_resume(tmp_path):
     command = [
         sys.executable,
         "-m",
-        "lerobot_a0.closed_loop",
+        "lerobot_a0.benchmarks.tabletop.cli",
         "--work-dir",
         str(work),
         "--results",
@@ -231,56 +225,105 @@ def test_closed_loop_end_to_end_on_a_tiny_budget_and_resume(tmp_path):
     assert json.loads(results_file.read_text())["a0"] == results["a0"]
 
 
+def _write_metrics(path, samples_per_s):
+    """A metrics file as `lerobot_a0.benchmarks.logged_train` writes it: one logged window a line."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = [
+        {"steps": 100 * (k + 1), "loss": 0.2, "update_s": 0.2, "dataloading_s": 0.1, "samples_per_s": rate}
+        for k, rate in enumerate(samples_per_s)
+    ]
+    path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+
+
 def test_training_time_is_the_median_logged_step_time_times_the_steps(tmp_path):
-    log = tmp_path / "train.log"
-    log.write_text(
-        "INFO step:100 smpl:6K loss:0.2 updt_s:0.2 data_s:0.1 smp/s:64 waypoint_mse:0.2\n"
-        "$ lerobot-train --resume=true\n"  # a resumed run logs at its own speed
-        "INFO step:200 smpl:13K loss:0.2 updt_s:0.2 data_s:0.1 smp/s:128\n"
-        "INFO step:300 smpl:19K loss:0.2 updt_s:2.0 data_s:0.1 smp/s:8\n"  # slowed by another job
-    )
-    assert training_seconds(log, batch_size=64, steps=200) == pytest.approx(200 * 64 / 64)
-    assert training_seconds(tmp_path / "missing.log", 64, 100) == 0.0
+    metrics = tmp_path / "train.metrics.jsonl"
+    # A resumed run logs at its own speed (128); the last window was slowed by another job (8).
+    _write_metrics(metrics, [64, 128, 8])
+    assert training_seconds(metrics, batch_size=64, steps=200) == pytest.approx(200 * 64 / 64)
+    assert training_seconds(tmp_path / "missing.metrics.jsonl", 64, 100) == 0.0
 
 
 def test_baseline_steps_fill_the_budget_at_the_probes_logged_speed(tmp_path, monkeypatch):
-    from lerobot_a0 import closed_loop
+    from lerobot_a0.benchmarks import budget
+    from lerobot_a0.benchmarks.tabletop import columns
 
-    speeds = {"diffusion": "smp/s:16 ... smp/s:32 ... smp/s:32", "act": "no throughput logged"}
+    speeds = {"diffusion": [16, 32, 32], "act": []}  # act: no throughput logged
     commands = []
 
     def fake_probe(command, log):
         commands.append(command)
         kind = next(a for a in command if a.startswith("--policy.type=")).split("=")[1]
-        log.parent.mkdir(parents=True, exist_ok=True)
-        log.write_text(speeds[kind])
-        return speeds[kind]
+        _write_metrics(metrics_path(log), speeds[kind])
 
-    monkeypatch.setattr(closed_loop, "_run", fake_probe)
-    monkeypatch.setattr(closed_loop, "task_episodes", lambda dataset, task: [0, 1])
+    monkeypatch.setattr(budget, "run_command", fake_probe)
+    monkeypatch.setattr(columns, "task_episodes", lambda dataset, task: [0, 1])
     settings = Settings(work_dir=tmp_path)
     # 2 s per step at 32 samples/s and batch 64: 370 s of steps is 185 steps, startup not counted
-    assert closed_loop.baseline_steps(settings, "diffusion", tmp_path / "demos", "place_object", 370.0) == 185
+    assert columns.baseline_steps(settings, "diffusion", tmp_path / "demos", "place_object", 370.0) == 185
     assert "--log_freq=10" in commands[0] and "--log_freq=20" not in commands[0]
     with pytest.raises(RuntimeError, match="No samples/s logged by the act speed probe"):
-        closed_loop.baseline_steps(settings, "act", tmp_path / "demos", "place_object", 370.0)
+        columns.baseline_steps(settings, "act", tmp_path / "demos", "place_object", 370.0)
     # LeRobot's 500 warm-up steps would outlast a 185-step run: a tenth of the steps instead
-    assert closed_loop.budget_schedule("diffusion", 185) == ["--policy.scheduler_warmup_steps=18"]
-    assert closed_loop.budget_schedule("act", 185) == []
+    assert budget.budget_schedule("diffusion", 185) == ["--policy.scheduler_warmup_steps=18"]
+    assert budget.budget_schedule("act", 185) == []
 
 
 def test_the_both_robots_set_resumes_every_robots_scenes(tmp_path, monkeypatch):
     """A copy of the first robot's set from a smaller run: its new scenes are written too."""
-    from lerobot_a0 import closed_loop
+    from lerobot_a0.benchmarks.tabletop import datasets
 
     calls = []
     monkeypatch.setattr(
-        closed_loop, "write_pointing", lambda settings, output, robot: calls.append((output, robot)) or {}
+        datasets, "write_pointing", lambda settings, output, robot: calls.append((output, robot)) or {}
     )
     first = tmp_path / "pointing"
     (first / "meta").mkdir(parents=True)
     (first / "meta" / "info.json").write_text("{}")
     output = tmp_path / "pointing_both"
-    closed_loop.pointing_both_robots(Settings(work_dir=tmp_path), first, output)
+    datasets.pointing_both_robots(Settings(work_dir=tmp_path), first, output)
     assert (output / "meta" / "info.json").exists()
     assert calls == [(output, "panda"), (output, "kinova_gen3")]
+
+
+def test_a_copy_cut_short_is_made_again(tmp_path):
+    from lerobot_a0.benchmarks.tabletop.datasets import copy_once
+
+    source = tmp_path / "pointing"
+    (source / "meta").mkdir(parents=True)
+    (source / "meta" / "info.json").write_text("{}")
+    output = tmp_path / "pointing_both"
+    partial = tmp_path / ".pointing_both.partial"
+    partial.mkdir()  # a kill during the copy leaves only this half-copied folder
+    (partial / "half").write_text("")
+    copy_once(source, output)
+    assert sorted(p.name for p in output.rglob("*")) == ["info.json", "meta"]
+    assert not partial.exists()
+    (output / "meta" / "info.json").write_text('{"kept": true}')
+    copy_once(source, output)  # a finished copy is not made again
+    assert (output / "meta" / "info.json").read_text() == '{"kept": true}'
+
+
+@pytest.mark.parametrize(
+    ("kind", "message", "reason"),
+    [
+        ("no_grasp", "no feasible grasp around the contact point", "no grasp at the contact point"),
+        ("ik_infeasible", "keyframe 'touch': the IK cannot reach " + "x" * 80, "IK infeasible"),
+        ("no_plan", "waypoint 0 (the contact point, uv [0.5, 0.5]): no valid depth", "no plan"),
+    ],
+)
+def test_a_planning_failure_is_explained_by_its_kind(kind, message, reason):
+    import numpy as np
+
+    from lerobot_a0.benchmarks.tabletop.failures import failure_reason
+    from lerobot_a0.planner.execution import PlanningError
+
+    on_target = np.ones((8, 8), dtype=bool)  # the contact point lies on the named object
+    waypoints = np.full((5, 2), 0.5)
+    explained = failure_reason("press_button", {}, waypoints, on_target, PlanningError(message, kind), 0.0)
+    assert explained == f"{reason} ({message[:80]})"
+    missed = failure_reason(
+        "press_button", {"is_success": False, "pressed": 0.25}, waypoints, on_target, None, 0.001
+    )
+    assert missed == "press missed: the named object moved 1 mm (pressed=0.25)"
+    off = failure_reason("place_object", {}, waypoints, ~on_target, None, 0.0)
+    assert off == "wrong object: the contact point is off the named object"

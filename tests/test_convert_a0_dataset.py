@@ -49,7 +49,14 @@ def droid_track(n=10):
 def a0_root(tmp_path) -> Path:
     """An A0-Dataset folder with droid-cotrack, maniskill, hoi4d_metadata, hoi4d_frame and HOI4D_release."""
     root = tmp_path / "A0-Dataset"
-    droid = root / "droid-cotrack"
+    _write_droid_cotrack(root / "droid-cotrack")
+    _write_maniskill(root / "maniskill" / "PushCube")
+    _write_hoi4d_metadata(root)
+    _write_hoi4d_frame(root / "hoi4d_frame")
+    return root
+
+
+def _write_droid_cotrack(droid: Path) -> None:
     _droid_episode(
         droid,
         "episode_0",
@@ -73,7 +80,8 @@ def a0_root(tmp_path) -> Path:
         json.dumps({"train": ["episode_2.json"], "test": ["episode_0.json"]})
     )
 
-    maniskill = root / "maniskill" / "PushCube"
+
+def _write_maniskill(maniskill: Path) -> None:
     frames = [f"images/out_0/{i:03d}.png" for i in range(6)]
     for i, frame in enumerate(frames):
         _image(maniskill / frame, 20 * i, 16, 16)
@@ -92,6 +100,9 @@ def a0_root(tmp_path) -> Path:
         )
     )
 
+
+def _write_hoi4d_metadata(root: Path) -> None:
+    """The hoi4d_metadata subset and the HOI4D_release frames it points at."""
     release = root / "HOI4D_release" / HOI4D_VIDEO / "align_rgb"
     for i in range(20):
         _image(release / f"{i:05d}.jpg", 10 * i, HOI4D_W, HOI4D_H)
@@ -118,7 +129,8 @@ def a0_root(tmp_path) -> Path:
         )
     )
 
-    frame_root = root / "hoi4d_frame"
+
+def _write_hoi4d_frame(frame_root: Path) -> None:
     entry = {"index": HOI4D_VIDEO, "img": 3, "kpst_part": "", "instruction": ""}
     (frame_root / "HOI4D_points_molmo" / "val").mkdir(parents=True)
     (frame_root / "HOI4D_points_molmo" / "test").mkdir(parents=True)
@@ -148,7 +160,6 @@ def a0_root(tmp_path) -> Path:
     np.save(base / "points2d.npy", np.stack([four] * 5))  # (5, 4, 2): the authors read [0]
     np.save(frame_root / "HOI4D_points_molmo" / "val" / "2_points2d_molmo.npy", four + 1)
     np.save(frame_root / "HOI4D_points_molmo" / "test" / "3_points2d_manual.npy", four + 2)
-    return root
 
 
 HOI4D_FRAME_METADATA = hoi4d_frame.HOI4D_FRAME_METADATA

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from lerobot_a0.convert import hoi4d
 from lerobot_a0.convert.cli import build_parser, convert
+from lerobot_a0.convert.hoi4d.categories import CATEGORIES, event_verb, palette_color
+from lerobot_a0.convert.hoi4d.episodes import fill_track
 from lerobot_a0.data.writer import EpisodeError, load_bookkeeping
 
 W, H = 64, 36
@@ -149,7 +150,7 @@ def expected(track_x, track_y, stride=2, num=5):
 
 
 def test_palette_matches_hoi4d_colour_coding():
-    assert [hoi4d.palette_color(i) for i in range(1, 6)] == [
+    assert [palette_color(i) for i in range(1, 6)] == [
         (128, 0, 0),
         (0, 128, 0),
         (128, 128, 0),
@@ -159,18 +160,18 @@ def test_palette_matches_hoi4d_colour_coding():
 
 
 def test_event_verbs_and_instructions():
-    assert hoi4d.event_verb("Pickup") == "pick up"
-    assert hoi4d.event_verb("putdown") == "put down"
-    assert hoi4d.event_verb("TurnOn") == "turn on"
-    assert hoi4d.event_verb("open") == "open"
-    parts, name = hoi4d.CATEGORIES["C4"].manipulated_object("Open and close the door")
+    assert event_verb("Pickup") == "pick up"
+    assert event_verb("putdown") == "put down"
+    assert event_verb("TurnOn") == "turn on"
+    assert event_verb("open") == "open"
+    parts, name = CATEGORIES["C4"].manipulated_object("Open and close the door")
     assert (parts, name) == ((1,), "cabinet door")
-    assert hoi4d.CATEGORIES["C4"].manipulated_object("Put the drink in the drawer") == ((4,), "drawer")
+    assert CATEGORIES["C4"].manipulated_object("Put the drink in the drawer") == ((4,), "drawer")
 
 
 def test_fill_track_interpolates_short_gaps_and_trims_ends():
     points = np.array([[np.nan, np.nan], [1.0, 2.0], [np.nan, np.nan], [3.0, 6.0], [np.nan, np.nan]])
-    first, track = hoi4d.fill_track(points, max_gap=1, what="the mug")
+    first, track = fill_track(points, max_gap=1, what="the mug")
     assert first == 1
     np.testing.assert_allclose(track, [[1, 2], [2, 4], [3, 6]])
     gap = np.array([[0.0, 0.0], [np.nan, np.nan], [np.nan, np.nan], [3.0, 3.0]])
@@ -179,7 +180,7 @@ def test_fill_track_interpolates_short_gaps_and_trims_ends():
         match=r"the mug is missing from 2 consecutive masks \(segment frames 1-2\); "
         r"at most --max-gap 1 are interpolated",
     ):
-        hoi4d.fill_track(gap, max_gap=1, what="the mug")
+        fill_track(gap, max_gap=1, what="the mug")
 
 
 def test_converts_segments_with_hand_computed_centroid_tracks(tmp_path):

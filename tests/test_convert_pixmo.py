@@ -17,7 +17,7 @@ from PIL import Image
 from lerobot_a0.convert import cli
 from lerobot_a0.convert.pixmo import _letterboxed
 from lerobot_a0.data.writer import BOOKKEEPING_FILE
-from lerobot_a0.model.geometry import Letterbox
+from lerobot_a0.letterbox import Letterbox
 
 REPO_ID = "lerobot_a0/pixmo"
 SIZE = 32

@@ -3,7 +3,7 @@ import pytest
 from lerobot_a0.convert import cli
 from lerobot_a0.convert.registry import available_sources, get_source, register_source
 
-SOURCES = ["a0-dataset", "hoi4d", "droid", "pixmo", "maniskill"]
+SOURCES = ["a0-dataset", "hoi4d", "droid", "pixmo", "maniskill", "lerobot"]
 
 
 def test_every_source_module_registers_its_source_in_cli_order():
@@ -18,7 +18,8 @@ def test_an_unknown_source_names_the_known_ones():
     with pytest.raises(ValueError) as error:
         get_source("rlds")
     assert str(error.value) == (
-        "Unknown conversion source 'rlds'; known sources: a0-dataset, droid, hoi4d, maniskill, pixmo."
+        "Unknown conversion source 'rlds'; known sources: a0-dataset, droid, hoi4d, lerobot, maniskill, "
+        "pixmo."
     )
 
 

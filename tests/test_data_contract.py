@@ -1,12 +1,11 @@
 import numpy as np
 import pytest
 
+from lerobot_a0.camera import pixels_to_uv, uv_to_pixels
 from lerobot_a0.data import (
     WAYPOINTS,
     WAYPOINTS_MASK,
     camera_names,
-    denormalize_points,
-    normalize_points,
     single_point_label,
     track_waypoint_labels,
     validate_waypoints,
@@ -39,7 +38,7 @@ def test_waypoints_take_stride_and_pad_with_last_point():
 def test_normalisation_round_trip():
     points = np.array([[0.0, 0.0], [319.0, 179.0], [12.5, 99.25]])
     np.testing.assert_allclose(
-        denormalize_points(normalize_points(points, 320, 180), 320, 180), points, atol=1e-4
+        uv_to_pixels(pixels_to_uv(points, 320, 180, dtype=np.float32), 320, 180), points, atol=1e-4
     )
 
 

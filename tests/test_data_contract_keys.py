@@ -49,7 +49,7 @@ def test_the_env_gives_every_key_the_planner_reads():
 
 def test_the_oracle_env_gives_what_the_oracle_policy_reads():
     from lerobot_a0.configuration_oracle import A0OracleConfig
-    from lerobot_a0.sim.experts import A0TabletopOracleEnvConfig
+    from lerobot_a0.sim.config import A0TabletopOracleEnvConfig
 
     config = A0TabletopOracleEnvConfig()
     assert config.features_map[ENV_ORACLE_WAYPOINTS] == ORACLE_WAYPOINTS == A0OracleConfig().waypoints_key

@@ -7,11 +7,11 @@ import types
 import numpy as np
 import pytest
 
-from lerobot_a0.deploy import SafetyError, SafetyLimits, loop as deploy_loop
+from lerobot_a0.deploy import DeployError, SafetyError, SafetyLimits, loop as deploy_loop
 from lerobot_a0.deploy.cli import DeployConfig, run
 from lerobot_a0.deploy.observation import load_camera_model
 from lerobot_a0.deploy.safety import check_chunk
-from lerobot_a0.deploy.waypoints import GivenWaypoints
+from lerobot_a0.deploy.waypoints import CheckpointWaypoints, GivenWaypoints
 from lerobot_a0.fixtures.rgbd_camera import pick_and_place_scene, scene_camera, write_calibration
 from lerobot_a0.hardware.franka import (
     FR3_JOINT_LIMITS,
@@ -301,5 +301,10 @@ def test_the_loop_plans_on_registered_depth(tmp_path, scene, unaligned_camera):
     frame, camera = deployment.observe()
     seen = (frame.depth > 0) & (view.depth < 3.0)
     assert np.median(np.abs(frame.depth[seen] - view.depth[seen])) < 0.004  # registered, in metres
-    _, plan, _ = deployment.plan(frame, camera)
+    _, plan, _ = deployment.predict_motion(frame, camera)
     np.testing.assert_allclose(plan.contact, [0.5, 0.1, 0.05], atol=0.004)  # the cube's top center
+
+
+def test_a_folder_without_a_checkpoint_is_refused(tmp_path):
+    with pytest.raises(DeployError, match=rf"{tmp_path} is not an A0 checkpoint \(no config.json\): pass"):
+        CheckpointWaypoints(tmp_path)

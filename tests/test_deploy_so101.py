@@ -10,6 +10,12 @@ import draccus
 import numpy as np
 import pytest
 from lerobot.robots import RobotConfig
+from so101_double import (
+    SO101ArmDouble,
+    SO101BusDouble,
+    calibration_for,
+    follower_on_double,
+)
 
 from lerobot_a0.deploy import DeployError, Deployment, SafetyLimits, loop as deploy_loop
 from lerobot_a0.deploy.cli import DeployConfig, make_planner, run
@@ -21,12 +27,6 @@ from lerobot_a0.fixtures.planner_scenes import Box, render_box_scene
 from lerobot_a0.fixtures.rgbd_camera import scene_camera, write_calibration
 from lerobot_a0.hardware import A0SO101, A0SO101Config
 from lerobot_a0.hardware.so101 import SO101JointMap
-from lerobot_a0.hardware.so101_double import (
-    SO101ArmDouble,
-    SO101BusDouble,
-    calibration_for,
-    follower_on_double,
-)
 from lerobot_a0.planner import geometry as g
 from lerobot_a0.planner.execution import ActionExecutionPlanner
 from lerobot_a0.robots import get_robot_spec

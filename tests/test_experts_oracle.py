@@ -53,7 +53,7 @@ def test_ground_truth_waypoints_are_the_projected_oracle(experts):
         uv[-1], env.project_points(oracle.object_path[-1:])[0] / [width, height], atol=1e-6
     )
     # Lifting the contact waypoint from the env's own depth lands on the object's top.
-    plan = expert.plan(env._observation())
+    plan = expert.execution_plan(env._observation())
     np.testing.assert_allclose(plan.contact, oracle.contact_point, atol=0.004)
 
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from lerobot_a0.camera import pixels_to_uv
 from lerobot_a0.sim.experts import (
-    normalize_pixels,
     on_surface_part,
     path_waypoints,
     select_path_points,
@@ -79,7 +79,9 @@ def test_wipe_strokes_sweep_every_mark_with_the_tool():
 def test_on_surface_part_and_normalisation():
     path = np.array([[0, 0, 0.1], [0, 0, 0.042], [0.1, 0, 0.042], [0.1, 0, 0.1]])
     np.testing.assert_allclose(on_surface_part(path, 0.042), path[1:3])
-    uv = normalize_pixels(np.array([[0.0, 0.0], [224.0, 112.0], [-3.0, 300.0]]), 224, 224)
+    uv = pixels_to_uv(
+        np.array([[0.0, 0.0], [224.0, 112.0], [-3.0, 300.0]]), 224, 224, clip=True, dtype=np.float32
+    )
     np.testing.assert_allclose(uv, [[0, 0], [1, 0.5], [0, 1]])
     assert uv.dtype == np.float32
 

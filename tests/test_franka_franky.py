@@ -2,6 +2,9 @@
 libfranka protocol), served on 127.0.0.1 inside the test: connection, limits, a full deployment
 whose measured end pose must match the plan, and a lost connection."""
 
+import subprocess
+import sys
+import threading
 import time
 
 import numpy as np
@@ -22,29 +25,44 @@ from lerobot_a0.hardware.franka import FrankaError, FrankaFranky, FrankaFrankyCo
 from lerobot_a0.planner.execution import ActionExecutionPlanner  # noqa: E402
 
 HOST = "127.0.0.1"
+SERVER_START_TIMEOUT_S = 60
 pytestmark = pytest.mark.timeout(180)
 
 
 @pytest.fixture
 def sim_server():
-    """A franky-sim FR3 bound to 127.0.0.1 only, stopped at the end even when the test fails."""
-    from franky_sim.mujoco_simulator import MujocoSimulator
+    """A franky-sim FR3 in a process of its own, bound to 127.0.0.1 only, stopped at the end even when
+    the test fails. Its own process, not a thread of this one: the 1 kHz control loop then never
+    waits for the GIL that franky's client holds, which hung a CI run for an hour."""
+    server = subprocess.Popen(
+        [sys.executable, "-m", "franky_sim.run_server", "--simulator", "mujoco", "--hostname", HOST],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    ready = threading.Event()
+    lines: list[str] = []
 
-    sim = MujocoSimulator()
-    sim.init()
-    sim.add_robot()
-    server = franky_sim.SimulationServer(sim, hostname_candidates=[HOST])
-    state = {"running": True}
+    def read_output():
+        for line in server.stdout:
+            lines.append(line)
+            if f"'{HOST}'" in line:
+                ready.set()
+
+    threading.Thread(target=read_output, daemon=True).start()
 
     def stop():
-        if state["running"]:
-            state["running"] = False
-            server.cleanup()
-            sim.cleanup()
+        if server.poll() is None:
+            server.terminate()
+            try:
+                server.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
 
     try:
-        server.init()
-        server.run_async()
+        if not ready.wait(SERVER_START_TIMEOUT_S):
+            pytest.fail(f"franky-sim did not start in {SERVER_START_TIMEOUT_S} s: {''.join(lines)[-2000:]}")
         yield stop
     finally:
         stop()

@@ -4,29 +4,58 @@ Checked statically with `ast` on every module, imports inside functions included
 import cannot hide a cycle. Robot descriptions and camera maths sit at the bottom (the planner,
 the simulator and real-robot drivers share them); the planner works from observations, not from
 the simulator; the model predicts waypoints and knows nothing of planning, simulation or datasets'
-original formats. The test fixtures (`lerobot_a0.fixtures`) sit above every layer, and only the
-quickstart, whose demo trains on the synthetic dataset, imports them.
+original formats; the data contract and the policy's configuration know nothing of the network.
+The camera maths, the letterbox and the atomic writes import only one another; the benchmarks sit
+on top, and nothing below them imports them. The test fixtures (`lerobot_a0.fixtures`) sit above
+every layer, and only the quickstart, whose demo trains on the synthetic dataset, imports them.
 """
 
-import ast
 from pathlib import Path
 
 import pytest
+from import_graph import PACKAGE, PACKAGE_ROOT, imported_names, module_name, package_modules, within
 
-PACKAGE = "lerobot_a0"
-PACKAGE_ROOT = Path(__file__).resolve().parents[1] / PACKAGE
-
+BENCHMARKS = "lerobot_a0.benchmarks"  # the top floor: closed loop, dataset producers, metrics
 FORBIDDEN = {
-    "lerobot_a0.robots": ("lerobot_a0.sim", "lerobot_a0.planner", "lerobot_a0.model", "lerobot_a0.convert"),
-    "lerobot_a0.camera": ("lerobot_a0.sim", "lerobot_a0.planner", "lerobot_a0.model", "lerobot_a0.convert"),
-    "lerobot_a0.planner": ("lerobot_a0.sim",),
-    "lerobot_a0.model": ("lerobot_a0.planner", "lerobot_a0.sim", "lerobot_a0.convert"),
+    "lerobot_a0.robots": (
+        "lerobot_a0.sim",
+        "lerobot_a0.planner",
+        "lerobot_a0.model",
+        "lerobot_a0.convert",
+        BENCHMARKS,
+    ),
+    "lerobot_a0.camera": (
+        "lerobot_a0.sim",
+        "lerobot_a0.planner",
+        "lerobot_a0.model",
+        "lerobot_a0.convert",
+        BENCHMARKS,
+    ),
+    # The data contract: keys, labels and the writer, below every layer that reads datasets.
+    "lerobot_a0.data": (
+        "lerobot_a0.model",
+        "lerobot_a0.modeling_a0",
+        "lerobot_a0.configuration_a0",
+        "lerobot_a0.planner",
+        "lerobot_a0.sim",
+        "lerobot_a0.convert",
+        BENCHMARKS,
+    ),
+    # The policy's settings, read by the network it configures: never the other way round.
+    "lerobot_a0.configuration_a0": ("lerobot_a0.model", "lerobot_a0.modeling_a0"),
+    "lerobot_a0.planner": ("lerobot_a0.sim", BENCHMARKS),
+    "lerobot_a0.model": ("lerobot_a0.planner", "lerobot_a0.sim", "lerobot_a0.convert", BENCHMARKS),
+    # The simulator (env, scene, tasks, experts): the benchmarks are built on it.
+    "lerobot_a0.sim": (BENCHMARKS,),
+    # Dataset converters: the data contract and the frame geometry, not the network.
+    "lerobot_a0.convert": ("lerobot_a0.model", BENCHMARKS),
     # Read by real-robot drivers: only the camera maths and robot descriptions below it.
     "lerobot_a0.calibration": (
         "lerobot_a0.sim",
         "lerobot_a0.planner",
         "lerobot_a0.model",
         "lerobot_a0.convert",
+        BENCHMARKS,
     ),
     # The deployment loop: planner, model, calibration, camera, robots, data; no simulator, and no
     # driver (it takes any LeRobot robot), nor the command-line tools.
@@ -35,9 +64,9 @@ FORBIDDEN = {
         "lerobot_a0.convert",
         "lerobot_a0.hardware",
         "lerobot_a0.importing",
-        "lerobot_a0.closed_loop",
         "lerobot_a0.quickstart",
         "lerobot_a0.evaluate",
+        BENCHMARKS,
     ),
     # Real-robot drivers: robots, camera and calibration only.
     "lerobot_a0.hardware": (
@@ -49,67 +78,56 @@ FORBIDDEN = {
         "lerobot_a0.deploy",
         "lerobot_a0.modeling_a0",
         "lerobot_a0.configuration_a0",
+        BENCHMARKS,
     ),
 }
+# The bottom floor: pure geometry and file helpers that any layer may use. They import only one
+# another, so that a frame's geometry never loads the model, the simulator or LeRobot's stack.
+BOTTOM = ("lerobot_a0.camera", "lerobot_a0.letterbox", "lerobot_a0.files")
 FIXTURES = "lerobot_a0.fixtures"
 FIXTURES_USERS = {"lerobot_a0.quickstart": {"lerobot_a0.fixtures.synthetic_dataset"}}
 
 
-def _module_name(path: Path) -> str:
-    parts = path.relative_to(PACKAGE_ROOT.parent).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def imported_names(path: Path) -> set[str]:
-    """Absolute names a module imports: ``from a import b`` yields ``a.b`` (b may be a module)."""
-    module = _module_name(path)
-    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                base = ".".join([*anchor, base] if base else anchor)
-            names.update(f"{base}.{alias.name}" for alias in node.names)
-    return names
-
-
-def _within(name: str, prefix: str) -> bool:
-    return name == prefix or name.startswith(prefix + ".")
-
-
-MODULES = sorted(PACKAGE_ROOT.rglob("*.py"))
+MODULES = package_modules()
 
 
 def test_the_package_has_the_layers_the_rules_name():
-    names = {_module_name(path) for path in MODULES}
-    for layer in [*FORBIDDEN, FIXTURES, *FIXTURES_USERS]:
+    names = {module_name(path) for path in MODULES}
+    for layer in [*FORBIDDEN, BENCHMARKS, *BOTTOM, FIXTURES, *FIXTURES_USERS]:
         assert layer in names, f"{layer} is gone: update the rules in {Path(__file__).name}"
 
 
-@pytest.mark.parametrize("path", MODULES, ids=lambda path: _module_name(path))
+@pytest.mark.parametrize("path", MODULES, ids=lambda path: module_name(path))
 def test_imports_point_one_way(path):
-    module = _module_name(path)
+    module = module_name(path)
     forbidden = [
-        target for layer, targets in FORBIDDEN.items() if _within(module, layer) for target in targets
+        target for layer, targets in FORBIDDEN.items() if within(module, layer) for target in targets
     ]
-    wrong = sorted(name for name in imported_names(path) for target in forbidden if _within(name, target))
+    wrong = sorted(name for name in imported_names(path) for target in forbidden if within(name, target))
     assert not wrong, f"{module} must not import {wrong}"
 
 
-@pytest.mark.parametrize("path", MODULES, ids=lambda path: _module_name(path))
+@pytest.mark.parametrize("module", BOTTOM)
+def test_the_bottom_modules_import_only_one_another(module):
+    path = next(path for path in MODULES if module_name(path) == module)
+    wrong = sorted(
+        name
+        for name in imported_names(path)
+        if within(name, PACKAGE) and not any(within(name, bottom) for bottom in BOTTOM)
+    )
+    assert not wrong, f"{module} sits at the bottom of the package and must not import {wrong}"
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda path: module_name(path))
 def test_only_the_quickstart_imports_the_fixtures(path):
-    module = _module_name(path)
-    if _within(module, FIXTURES):
+    module = module_name(path)
+    if within(module, FIXTURES):
         return
     allowed = FIXTURES_USERS.get(module, set())
     wrong = sorted(
         name
         for name in imported_names(path)
-        if _within(name, FIXTURES) and not any(_within(name, ok) for ok in allowed)
+        if within(name, FIXTURES) and not any(within(name, ok) for ok in allowed)
     )
     assert not wrong, f"{module} must not import the test fixtures {wrong}"
 

@@ -15,6 +15,7 @@ from official_reference import (
 from safetensors.torch import load_file
 
 from lerobot_a0.importing import ImportOptions, import_official_checkpoint
+from lerobot_a0.model.conventions import OfficialConvention
 
 CONVENTIONS = {
     "convention": "official",
@@ -75,7 +76,7 @@ def test_lerobot_train_fine_tunes_an_imported_checkpoint(synthetic_dataset_root,
     assert set(before) == set(after)
     assert any(not torch.equal(before[key], after[key]) for key in before)  # it trained
     policy = A0Policy.from_pretrained(trained)
-    assert policy.official_frames is not None
+    assert isinstance(policy.frame_convention, OfficialConvention)
     waypoints = policy.predict_waypoints(
         {"observation.images.front": torch.rand(1, 2, 3, 64, 64), "task": ["push the red square left"]}
     )

@@ -224,11 +224,11 @@ def test_predict_waypoints_matches_the_official_pipeline(policy, reference, enco
 
 def test_frames_are_padded_top_left_at_native_size_then_siglip_processed(policy):
     frames = torch.rand(2, 3, *FRAME_HW, generator=torch.Generator().manual_seed(0))
-    squares = policy.official_frames.squares(frames)
+    squares = policy.frame_convention.preprocessor.squares(frames)
     assert squares.shape == (2, 3, 30, 30) and squares.dtype == torch.uint8
     assert torch.equal(squares[..., :20, :], (frames * 255).round().to(torch.uint8))  # the frame, top-left
     assert bool((squares[..., 20:, :] == 127).all())  # the padding below it: SigLIP's mean, 127
-    pixels = policy.official_frames(frames)
+    pixels = policy.frame_convention.preprocessor(frames)
     expected = torch.stack([official_pixels(frame, 28) for frame in frames])
     assert pixels.shape == (2, 3, 28, 28)
     assert (pixels - expected).abs().max() <= 1e-6
@@ -276,7 +276,7 @@ def test_blank_previous_frame_is_a_uniform_siglip_mean_grey(policy, monkeypatch)
     current = torch.rand(2, 3, *FRAME_HW)
     blank = policy._drop_previous_frames(current, torch.rand(2, 3, *FRAME_HW))
     assert torch.allclose(blank, torch.full_like(blank, 127 / 255), atol=1e-7, rtol=0)
-    pixels = policy.official_frames(blank)
+    pixels = policy.frame_convention.preprocessor(blank)
     assert torch.allclose(pixels, torch.full_like(pixels, (127 / 255 - 0.5) / 0.5), atol=1e-6)
 
 
@@ -304,7 +304,11 @@ def test_poa_off_official_ablation_reads_both_raw_frames(official, encoders, tmp
     tokens = policy._conditioning(current, previous, ["open the drawer"]).image_tokens
     encode = policy.image_encoder.from_pixel_values
     expected = torch.cat(
-        [encode(policy.official_frames(previous)), encode(policy.official_frames(current))], 1
+        [
+            encode(policy.frame_convention.preprocessor(previous)),
+            encode(policy.frame_convention.preprocessor(current)),
+        ],
+        1,
     )
     assert tokens.shape == (1, 8, 16) and torch.allclose(tokens, expected, atol=1e-6)
     # This project's own ablation keeps the current frame alone, and reads no previous frame.

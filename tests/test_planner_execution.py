@@ -1,5 +1,7 @@
 """The action_execution planner end to end on rendered RGB-D: the Planner seam, plans, failures."""
 
+import re
+
 import numpy as np
 import pytest
 import torch
@@ -231,3 +233,41 @@ def test_a_contact_just_past_the_silhouette_snaps_onto_the_object(scene):
 def test_the_snap_radius_must_be_a_fraction_of_the_image():
     with pytest.raises(ValueError, match="contact_snap_radius is a fraction of the image width"):
         ActionExecutionPlanner(contact_snap_radius=8)
+
+
+def _kind_by_message(message: str) -> str:
+    """How the closed-loop benchmark used to classify a failure from its message alone."""
+    if "grasp" in message.lower():
+        return "no_grasp"
+    if re.search(r"\bik\b|reach|joint", message, re.IGNORECASE):
+        return "ik_infeasible"
+    return "no_plan"
+
+
+def test_every_planning_failure_has_the_kind_its_message_names(scene):
+    """One triggered failure per raise site: its ``kind`` is what its message says."""
+    place, corner = _uv(scene, PLACE_PATH), np.full((5, 2), 1.0)
+    bare_table = _uv(scene, [[0.3, 0.3, 0.0]] * 5)
+    cases = {  # name: (planner settings, waypoints, depth, the kind expected)
+        "NaN waypoints": ({}, np.full((5, 2), np.nan), scene.depth, "no_plan"),
+        "a depth hole": ({}, place, np.zeros_like(scene.depth), "no_plan"),
+        "nothing to grasp": ({}, bare_table, scene.depth, "no_grasp"),
+        "no grasp the arm executes": ({}, np.vstack([place[:4], corner[:1]]), scene.depth, "no_grasp"),
+        "a press out of reach": ({"interaction": "press"}, corner, scene.depth, "ik_infeasible"),
+    }
+    for name, (settings, uv, depth, expected) in cases.items():
+        planner = ActionExecutionPlanner(robot="panda", fps=FPS, **settings)
+        with pytest.raises(PlanningError) as failure:
+            planner.plan_episode(uv, depth, scene.intrinsics, scene.extrinsics, _state(planner), "do it")
+        assert failure.value.kind == expected == _kind_by_message(str(failure.value)), name
+    holding = ActionExecutionPlanner(robot="panda", fps=FPS, on_failure="hold")
+    observation = {
+        "observation.depth": torch.from_numpy(scene.depth[None]),
+        "observation.camera_intrinsics": torch.from_numpy(scene.intrinsics[None]),
+        "observation.camera_extrinsics": torch.from_numpy(scene.extrinsics[None]),
+        "observation.state": torch.from_numpy(_state(holding)[None]).float(),
+        "task": ["pick up the cup"],
+    }
+    holding.plan(torch.tensor(bare_table[None], dtype=torch.float32), observation)
+    assert holding.last_errors[0].kind == "no_grasp"
+    assert str(holding.last_errors[0]) == holding.last_failures[0]

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from lerobot_a0.sim.record import frame_labels, main, source_id
+from lerobot_a0.benchmarks.tabletop.record import frame_labels, main, source_id
 
 
 def _load(root):

@@ -10,8 +10,8 @@ import pytest
 import lerobot_a0  # noqa: F401  (registers the env)
 from lerobot_a0.camera import deproject, intrinsics_from_fovy, project
 from lerobot_a0.sim import GYM_ID, A0TabletopEnvConfig
+from lerobot_a0.sim.config import CAMERA
 from lerobot_a0.sim.env import A0TabletopEnv
-from lerobot_a0.sim.scene import CAMERA_NAME
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +24,7 @@ def env():
 def _segmentation(env):
     renderer = mujoco.Renderer(env.model, *env.image_size)
     renderer.enable_segmentation_rendering()
-    renderer.update_scene(env.data, CAMERA_NAME)
+    renderer.update_scene(env.data, CAMERA)
     ids = renderer.render()
     renderer.close()
     return ids  # (H, W, 2): object id, object type
@@ -274,7 +274,7 @@ def test_cli_flags_parse_into_the_env_config():
 def test_render_task_pictures_with_the_oracle_drawn(tmp_path):
     from PIL import Image
 
-    from lerobot_a0.sim.render_tasks import draw_oracle, render_task_pictures
+    from lerobot_a0.benchmarks.tabletop.task_pictures import draw_oracle, render_task_pictures
 
     plain = render_task_pictures(tmp_path / "plain", seed=1, size=112, tasks=["place_object", "press_button"])
     drawn = render_task_pictures(

@@ -155,3 +155,64 @@ def test_gripper_command_opens_and_closes(name):
     for _ in range(500):
         mujoco.mj_step(model, data)
     assert opening() == pytest.approx(spec.max_opening, abs=2e-3)
+
+
+# The built-in models' numbers as they were when first written as MJCF text, before they were built
+# with MjSpec: per robot, body masses (kg, world first), servo kp / kv and force limits (gripper
+# last), the gripper's gear, joint damping / armature (fingers last).
+BUILTIN_MODELS = {
+    "panda": {
+        "body_mass": [0.0, 3.848451, 2.74, 2.74, 2.38, 2.43, 3.5, 1.47, 0.45, 0.73, 0.015, 0.015],
+        "kp": [4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0, 64.0],
+        "kv": [180.0, 180.0, 140.0, 140.0, 80.0, 80.0, 80.0, 0.0],
+        "force_limit": [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0, 5.6],
+        "gripper_gear": 25.0,
+        "damping": [1.0] * 7 + [20.0, 20.0],
+        "armature": [0.1] * 7 + [0.2, 0.2],
+        "geoms": 17,
+    },
+    "kinova_gen3": {
+        "body_mass": [0.0, 1.69646, 1.3773, 1.1636, 1.1636, 0.9302, 0.6781, 0.6781, 0.5006, 0.925]
+        + [0.02, 0.02],  # fingers
+        "kp": [2000.0, 2000.0, 2000.0, 2000.0, 500.0, 500.0, 500.0, 72.25],
+        "kv": [80.0, 80.0, 80.0, 80.0, 20.0, 20.0, 20.0, 0.0],
+        "force_limit": [39.0, 39.0, 39.0, 39.0, 9.0, 9.0, 9.0, 8.5],
+        "gripper_gear": 23.52941176,
+        "damping": [0.5] * 7 + [20.0, 20.0],
+        "armature": [0.1] * 7 + [0.2, 0.2],
+        "geoms": 18,
+    },
+    "so101": {
+        "body_mass": [0.0, 0.381704, 0.1, 0.103, 0.104, 0.079, 0.087, 0.087, 0.006, 0.006],
+        "kp": [998.22] * 5 + [36.0],
+        "kv": [2.731] * 5 + [0.0],
+        "force_limit": [2.94] * 5 + [0.6],
+        "gripper_gear": 33.33333333,
+        "damping": [0.6] * 5 + [20.0, 20.0],
+        "armature": [0.028] * 5 + [0.2, 0.2],
+        "geoms": 15,
+    },
+}
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN_MODELS))
+def test_builtin_models_keep_their_names_masses_gains_and_limits(name):
+    expected, spec = BUILTIN_MODELS[name], get_robot_spec(name, "builtin")
+    model = spec.model()
+    n = len(spec.arm_joints)
+    bodies = ["world", f"{name}_base", *[f"{name}_link{i}" for i in range(1, n + 1)]]
+    bodies += [f"{name}_hand", f"{name}_left_finger", f"{name}_right_finger"]
+    assert [model.body(i).name for i in range(model.nbody)] == bodies
+    assert [model.joint(i).name for i in range(model.njnt)] == [*spec.arm_joints, *spec.gripper_joints]
+    assert [model.actuator(i).name for i in range(model.nu)] == [*spec.arm_actuators, spec.gripper_actuator]
+    assert model.ngeom == expected["geoms"] and model.geom(f"{name}_left_pad").condim[0] == 4
+    np.testing.assert_allclose(model.body_mass, expected["body_mass"], rtol=1e-12, atol=1e-6)
+    np.testing.assert_allclose(model.actuator_gainprm[:, 0], expected["kp"], rtol=1e-12)
+    np.testing.assert_allclose(model.actuator_biasprm[:, 1], -np.array(expected["kp"]), rtol=1e-12)
+    np.testing.assert_allclose(model.actuator_biasprm[:, 2], -np.array(expected["kv"]), rtol=1e-12)
+    np.testing.assert_allclose(model.actuator_forcerange[:, 1], expected["force_limit"], rtol=1e-12)
+    assert model.actuator_gear[-1, 0] == pytest.approx(expected["gripper_gear"], rel=1e-12)
+    np.testing.assert_allclose(model.dof_damping, expected["damping"], rtol=1e-12)
+    np.testing.assert_allclose(model.dof_armature, expected["armature"], rtol=1e-12)
+    np.testing.assert_allclose(model.jnt_range[:n], spec.joint_limits, atol=1e-9)
+    np.testing.assert_allclose(model.jnt_range[n:], [[0.0, spec.max_opening / 2]] * 2, atol=1e-12)

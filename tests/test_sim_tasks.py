@@ -5,13 +5,14 @@ import mujoco
 import numpy as np
 import pytest
 
+from lerobot_a0.sim.config import TASK_NAMES
 from lerobot_a0.sim.env import A0TabletopEnv
-from lerobot_a0.sim.tasks import available_tasks
+from lerobot_a0.sim.tasks import TASKS as TASKS_BY_NAME, available_tasks
 from lerobot_a0.sim.tasks.open_drawer import DRAWER_TRAVEL
 from lerobot_a0.sim.tasks.press_button import TRAVEL
 from lerobot_a0.sim.tasks.wipe_board import ERASER_HALF, MARK_RADIUS
 
-TASKS = ["place_object", "open_drawer", "press_button", "wipe_board"]
+TASKS = list(TASK_NAMES)
 
 
 def make(task, seed=0, robot="panda"):
@@ -35,6 +36,7 @@ def set_joint(env, joint, value):
 
 def test_task_list():
     assert available_tasks() == TASKS
+    assert [task_class.name for task_class in TASKS_BY_NAME.values()] == TASKS
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from lerobot.motors import MotorCalibration
 from lerobot.robots.so_follower import SO101FollowerConfig
+from so101_double import SO101ArmDouble, calibration_for, follower_on_double
 
 from lerobot_a0.fixtures.planner_scenes import Box, render_box_scene
 from lerobot_a0.hardware.so101 import ARM_MOTORS, SO101JointMap
-from lerobot_a0.hardware.so101_double import SO101ArmDouble, calibration_for, follower_on_double
 from lerobot_a0.planner import geometry as g
 from lerobot_a0.planner.execution import ActionExecutionPlanner
 from lerobot_a0.robots import get_robot_spec

@@ -16,7 +16,7 @@ from lerobot_a0.data.contract import (
 )
 from lerobot_a0.data.frames import shrink_frame, stored_frame_size
 from lerobot_a0.fixtures.policies import random_batch, tiny_config
-from lerobot_a0.model.geometry import Letterbox
+from lerobot_a0.letterbox import Letterbox
 from lerobot_a0.modeling_a0 import A0Policy, _check_stored_history
 
 
@@ -116,7 +116,7 @@ def test_env_shrinks_only_the_rgb_observation():
 def test_recorder_stores_small_frames_and_their_previous_frames(tmp_path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from lerobot_a0.sim.record import record
+    from lerobot_a0.benchmarks.tabletop.record import record
 
     reports = record(
         tmp_path / "demos", ["press_button"], "panda", 1, frame_size=64, history_stride=2, progress=False

@@ -20,7 +20,6 @@ matrix, or ``{"position": [x, y, z], "quaternion_wxyz": [w, x, y, z]}`` (or ``"q
 from __future__ import annotations
 
 import json
-import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..camera import is_pinhole, is_rigid
+from ..files import write_atomically
 from .board import BoardSpec, CalibrationError
 
 SCHEMA = "lerobot_a0/camera_calibration"
@@ -185,10 +185,7 @@ def save_calibration(calibration: CameraCalibration, path: str | Path, overwrite
     path = Path(path)
     check_output(path, overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(_dumps(calibration.to_dict()))
-    os.replace(temporary, path)
-    return path
+    return write_atomically(path, _dumps(calibration.to_dict()))
 
 
 _NUMBER_LIST = re.compile(r"\[\s+([-+0-9.eE,\s]+?)\s+\]")

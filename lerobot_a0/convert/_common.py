@@ -36,7 +36,7 @@ class SkipTally:
     """Counts of frames / rows / episodes left out on purpose, by reason.
 
     Iterating yields one summary line per reason, so a tally can be handed to the driver as
-    `ConversionPlan.notes` and filled while the episodes stream past.
+    `Conversion.notes` and filled while the episodes stream past.
     """
 
     def __init__(self) -> None:

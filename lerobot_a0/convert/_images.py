@@ -2,7 +2,7 @@
 
 `resize_image` stretches a frame to (height, width); normalised labels (u, v) = (x / W, y / H) are
 unchanged by a stretch, so they stay exact. Letterboxing (PixMo, whose images all differ in size)
-uses the model's own `lerobot_a0.model.geometry.Letterbox`, so datasets and the model share one
+uses the model's own `lerobot_a0.letterbox.Letterbox`, so datasets and the model share one
 pixel convention.
 """
 

@@ -13,11 +13,17 @@ import sys
 from collections.abc import Iterable
 from pathlib import Path
 
-from ..data.writer import DEFAULT_TEST_FRACTION, Episode, WriteSummary, write_waypoint_dataset
+from ..data.writer import (
+    DEFAULT_TEST_FRACTION,
+    Episode,
+    WriteSummary,
+    quiet_episode_progress,
+    write_waypoint_dataset,
+)
 from .registry import available_sources, get_source
 
 # Importing a source module registers its source; ``--help`` lists them in this order.
-from . import a0_dataset, hoi4d, droid, pixmo, maniskill  # noqa: E402, F401  # isort: skip
+from . import a0_dataset, hoi4d, droid, pixmo, maniskill, recordings  # noqa: E402, F401  # isort: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -67,31 +73,34 @@ def _limited(episodes: Iterable[Episode], limit: int | None) -> Iterable[Episode
 
 def convert(args: argparse.Namespace) -> WriteSummary:
     source = get_source(args.source)
-    plan = source.plan(args)
+    conversion = source.prepare(args)
     total = (
-        plan.total if args.max_episodes is None else min(plan.total or args.max_episodes, args.max_episodes)
+        conversion.total
+        if args.max_episodes is None
+        else min(conversion.total or args.max_episodes, args.max_episodes)
     )
     summary = write_waypoint_dataset(
         args.output,
         args.repo_id or f"lerobot_a0/{args.source}",
-        plan.fps,
-        plan.features,
-        _limited(plan.episodes, args.max_episodes),
+        conversion.fps,
+        conversion.features,
+        _limited(conversion.episodes, args.max_episodes),
         resume=args.resume,
         strict=args.strict,
         progress=not args.no_progress,
         total=total,
-        robot_type=plan.robot_type,
+        robot_type=conversion.robot_type,
         test_fraction=args.test_fraction,
     )
     print(f"{args.source} -> {args.output}: {summary}")
-    for note in plan.notes or []:
+    for note in conversion.notes or []:
         print(f"  {note}")
     return summary
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    quiet_episode_progress()
     try:
         convert(args)
     except (FileExistsError, FileNotFoundError, ValueError) as err:

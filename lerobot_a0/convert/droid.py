@@ -26,16 +26,15 @@ Geometry (the conventions of DROID's calibration files, as used in its calibrati
 from __future__ import annotations
 
 import argparse
-import io
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..camera import pinhole_intrinsics, project, scale_intrinsics
+from ..camera import pinhole_intrinsics, pixels_to_uv, project, scale_intrinsics
 from ..data.contract import (
     ACTION,
     CAMERA_EXTRINSICS,
@@ -48,10 +47,11 @@ from ..data.contract import (
     record_original_image_size,
     waypoint_features,
 )
-from ..data.waypoints import normalize_points
 from ..data.writer import Episode, EpisodeError
 from ._common import DEFAULT_CAMERA, DEFAULT_STRIDE, SkipTally, failed_episode
-from .registry import ConversionPlan, register_source
+from .local_dataset import LocalDataset
+from .registry import Conversion, register_source
+from .tcp_labels import MIN_DEPTH_M, contact_and_release
 
 DROID_FPS = 15
 DROID_CAMERAS = ("exterior_1_left", "exterior_2_left")
@@ -62,7 +62,6 @@ SUCCESS = "is_episode_successful"
 INSTRUCTIONS = ("language_instruction", "language_instruction_2", "language_instruction_3")
 DEFAULT_INTRINSICS = (130.0, 130.0, 159.5, 89.5)  # fx, fy, cx, cy for 320x180 frames (see the module doc)
 DEFAULT_INTRINSICS_SIZE = (180, 320)  # (height, width)
-MIN_DEPTH_M = 0.01  # points closer than 1 cm to the camera plane count as behind it
 
 
 # --------------------------------------------------------------------------- geometry
@@ -89,17 +88,6 @@ def gripper_track(cartesian: np.ndarray, tcp_offset: float) -> np.ndarray:
     if tcp_offset:
         points = points + tcp_offset * euler_xyz_to_matrix(cartesian[:, 3:6])[:, :, 2]
     return points
-
-
-def contact_and_release(gripper: np.ndarray, threshold: float) -> tuple[int, int] | None:
-    """(first frame the gripper is closed, first later frame it is open again or the episode's length);
-    None if it never closes."""
-    closed = np.asarray(gripper, dtype=np.float64).reshape(-1) >= threshold
-    if not closed.any():
-        return None
-    contact = int(np.argmax(closed))
-    reopened = np.flatnonzero(~closed[contact:])
-    return contact, contact + int(reopened[0]) if reopened.size else len(closed)
 
 
 @dataclass
@@ -139,43 +127,27 @@ def gripper_labels(
     behind = behind_point[indices].any(axis=1)
     outside = ~behind & ~inside_point[indices].all(axis=1)
     safe = np.where(np.isfinite(pixels), pixels, 0.0)
-    waypoints = normalize_points(safe[indices], width, height)
+    waypoints = pixels_to_uv(safe[indices], width, height, dtype=np.float32)
     return GripperLabels(waypoints, ~(behind | outside), behind, outside, contact, release)
 
 
 # --------------------------------------------------------------------------- reading the LeRobot dataset
-def _column(table, name: str) -> np.ndarray:
-    """A parquet column as numpy: (N,) for scalars and strings, (N, D) for fixed-size vectors."""
-    import pyarrow as pa
-
-    column = table.column(name).combine_chunks()
-    if pa.types.is_fixed_size_list(column.type):
-        return column.flatten().to_numpy(zero_copy_only=False).reshape(len(column), column.type.list_size)
-    return column.to_numpy(zero_copy_only=False)
-
-
-class DroidSource:
+class DroidSource(LocalDataset):
     """A local LeRobot v3 dataset in the ``lerobot/droid_1.0.1`` layout, read one data file at a time."""
 
     def __init__(self, root: Path, repo_id: str = "lerobot/droid_1.0.1"):
-        from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
-
-        if not (root / "meta" / "info.json").is_file():
-            raise FileNotFoundError(
-                f"{root} is not a local LeRobot dataset (no meta/info.json). Download lerobot/droid_1.0.1 "
-                "(e.g. `hf download lerobot/droid_1.0.1 --repo-type dataset --local-dir DIR`) and pass DIR."
-            )
-        self.root = root
-        self.meta = LeRobotDatasetMetadata(repo_id, root=root)
-        self.features = self.meta.features
+        super().__init__(
+            root,
+            repo_id,
+            download_hint="Download lerobot/droid_1.0.1 (e.g. `hf download lerobot/droid_1.0.1 --repo-type "
+            "dataset --local-dir DIR`) and pass DIR.",
+        )
         missing = [key for key in (GRIPPER, CARTESIAN) if key not in self.features]
         if missing:
             raise ValueError(
                 f"{root} lacks {missing}: not a DROID dataset in LeRobot format (lerobot/droid_1.0.1 stores "
                 f"{GRIPPER} and {CARTESIAN})."
             )
-        self._table_path: Path | None = None
-        self._table = None
 
     def check_camera(self, camera: str) -> None:
         for key in (image_key(camera), f"camera_extrinsics.{camera}"):
@@ -183,88 +155,6 @@ class DroidSource:
                 raise ValueError(
                     f"{self.root} has no {key!r}; DROID's exterior cameras are {list(DROID_CAMERAS)}."
                 )
-
-    def frame_size(self, camera: str) -> tuple[int, int]:
-        height, width = self.features[image_key(camera)]["shape"][:2]
-        return int(height), int(width)
-
-    @property
-    def num_episodes(self) -> int:
-        return self.meta.total_episodes
-
-    def episode(self, index: int) -> dict:
-        return self.meta.episodes[index]
-
-    def rows(self, index: int, columns: Sequence[str]) -> dict[str, np.ndarray]:
-        """The columns of one episode's frames, from its data file (cached while episodes share it)."""
-        import pyarrow.parquet as pq
-
-        path = self.root / self.meta.get_data_file_path(index)
-        if path != self._table_path:
-            if not path.is_file():
-                raise EpisodeError(f"missing data file {path}")
-            wanted = [
-                c
-                for c in dict.fromkeys([*columns, "index", "frame_index"])
-                if c in self.features or c in ("index", "frame_index")
-            ]
-            try:
-                self._table = pq.read_table(path, columns=wanted)
-            except Exception as err:  # noqa: BLE001 - pyarrow raises several types for a damaged file
-                raise EpisodeError(f"cannot read {path} ({err}); the file is corrupt or truncated") from err
-            self._table_path = path
-        episode = self.episode(index)
-        start, stop = int(episode["dataset_from_index"]), int(episode["dataset_to_index"])
-        rows = _column(self._table, "index")
-        selected = np.flatnonzero((rows >= start) & (rows < stop))
-        if len(selected) != stop - start:
-            raise EpisodeError(
-                f"{path} holds {len(selected)} of the episode's {stop - start} frames: truncated"
-            )
-        part = self._table.take(selected)
-        return {c: _column(part, c) for c in part.column_names}
-
-    def frames(
-        self, index: int, camera: str, frame_indices: Sequence[int], chunk: int = 32
-    ) -> Iterator[np.ndarray]:
-        """uint8 (H, W, 3) frames of one camera at the given frame indices of an episode, decoded lazily."""
-        key = image_key(camera)
-        if self.features[key]["dtype"] != "video":
-            yield from self._image_frames(index, key, frame_indices)
-            return
-        from lerobot.datasets.video_utils import decode_video_frames
-
-        episode = self.episode(index)
-        path = self.root / self.meta.get_video_file_path(index, key)
-        if not path.is_file():
-            raise EpisodeError(f"missing video {path}")
-        offset = float(episode[f"videos/{key}/from_timestamp"])
-        frame_indices = list(frame_indices)
-        for at in range(0, len(frame_indices), chunk):
-            timestamps = [offset + i / self.meta.fps for i in frame_indices[at : at + chunk]]
-            try:
-                decoded = decode_video_frames(
-                    path, timestamps, tolerance_s=1e-4, backend="pyav", return_uint8=True
-                )
-            except Exception as err:  # noqa: BLE001 - PyAV / LeRobot raise several types for a damaged video
-                raise EpisodeError(f"cannot decode frames of {path} ({type(err).__name__}: {err})") from err
-            yield from decoded.permute(0, 2, 3, 1).numpy()
-
-    def _image_frames(self, index: int, key: str, frame_indices: Sequence[int]) -> Iterator[np.ndarray]:
-        import pyarrow.parquet as pq
-        from PIL import Image
-
-        episode = self.episode(index)
-        path = self.root / self.meta.get_data_file_path(index)
-        table = pq.read_table(path, columns=[key, "index"])
-        rows = _column(table, "index")
-        first = np.flatnonzero(rows == int(episode["dataset_from_index"]))[0]
-        for i in frame_indices:
-            cell = table.column(key)[int(first + i)].as_py()
-            with Image.open(
-                io.BytesIO(cell["bytes"]) if cell.get("bytes") else self.root / cell["path"]
-            ) as image:
-                yield np.asarray(image.convert("RGB"))
 
 
 # --------------------------------------------------------------------------- episodes
@@ -480,8 +370,8 @@ def options_from_args(args: argparse.Namespace) -> DroidOptions:
     )
 
 
-def plan(args: argparse.Namespace) -> ConversionPlan:
-
+def prepare(args: argparse.Namespace) -> Conversion:
+    """The episodes to write (one per DROID episode, labeled from its gripper path) and their features."""
     options = options_from_args(args)
     source = DroidSource(options.root, args.source_repo_id)
     for camera in options.cameras:
@@ -507,7 +397,7 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
     )
     record_original_image_size(features, width, height)
     tally = SkipTally()
-    return ConversionPlan(
+    return Conversion(
         features,
         droid_episodes(options, source, tally),
         source.meta.fps,
@@ -521,5 +411,5 @@ register_source(
     "droid",
     "DROID (lerobot/droid_1.0.1 layout): gripper positions projected into an exterior camera",
     add_arguments,
-    plan,
+    prepare,
 )

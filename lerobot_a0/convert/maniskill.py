@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..camera import is_pinhole, is_rigid, opengl_to_opencv, pinhole_intrinsics, project
+from ..camera import is_pinhole, is_rigid, opengl_to_opencv, pinhole_intrinsics, pixels_to_uv, project
 from ..data.contract import (
     CAMERA_EXTRINSICS,
     CAMERA_INTRINSICS,
@@ -35,7 +35,6 @@ from ..data.contract import (
     record_original_image_size,
     waypoint_features,
 )
-from ..data.waypoints import normalize_points
 from ..data.writer import Episode, EpisodeError
 from ._common import (
     SkipTally,
@@ -47,7 +46,7 @@ from ._common import (
 )
 from ._images import resize_image
 from ._video import VideoReader
-from .registry import ConversionPlan, register_source
+from .registry import Conversion, register_source
 
 # Instructions for the paper's five ManiSkill-5k tasks (ManiSkill tasks carry no language).
 DEFAULT_INSTRUCTIONS = {
@@ -161,7 +160,9 @@ def frame_labels(pixels, depth, width, height, args) -> tuple[np.ndarray, np.nda
     )
     behind_point = ~(depth > 1e-6)
     with np.errstate(invalid="ignore"):
-        waypoints = normalize_points(np.where(behind_point[:, None], 0.0, pixels), width, height)[indices]
+        waypoints = pixels_to_uv(
+            np.where(behind_point[:, None], 0.0, pixels), width, height, dtype=np.float32
+        )[indices]
     behind = behind_point[indices].any(axis=1)
     outside = outside_unit_square(waypoints) & ~behind
     return waypoints, behind, outside
@@ -488,7 +489,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_track_arguments(parser)
 
 
-def plan(args: argparse.Namespace) -> ConversionPlan:
+def prepare(args: argparse.Namespace) -> Conversion:
+    """The episodes to write (one per ManiSkill trajectory) and their features."""
     source = _open_source(args)
     height, width = tuple(args.resize) if args.resize else source.frame_size
     features = waypoint_features(
@@ -497,7 +499,7 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
     if args.resize:  # errors in pixels of the original frames (lerobot-a0-eval reads it)
         record_original_image_size(features, width=source.frame_size[1], height=source.frame_size[0])
     skips = SkipTally()
-    return ConversionPlan(
+    return Conversion(
         features=features,
         episodes=_episodes(source, args, skips),
         fps=args.fps,
@@ -510,5 +512,5 @@ register_source(
     "maniskill",
     "ManiSkill3 demos (h5 + json): waypoints from the object's pose through a camera",
     add_arguments,
-    plan,
+    prepare,
 )

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
 import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
@@ -28,10 +27,11 @@ import torch
 from ..data.contract import WAYPOINTS, WAYPOINTS_MASK, image_key, waypoint_features
 from ..data.waypoints import single_point_label
 from ..data.writer import Episode, EpisodeError
-from ..model.geometry import Letterbox
+from ..files import write_atomically
+from ..letterbox import Letterbox
 from ._common import SkipTally, add_frame_arguments, failed_episode
 from ._images import load_rgb, sha256_of_file
-from .registry import ConversionPlan, register_source
+from .registry import Conversion, register_source
 
 REQUIRED_COLUMNS = ("image_sha256", "points", "label")
 OPTIONAL_COLUMNS = ("image_url", "count", "collection_method")
@@ -168,10 +168,7 @@ class ImageStore:
                 f"{url} served an image with sha256 {actual}, expected {sha256}: the image changed "
                 "since PixMo was annotated"
             )
-        path = self.folder / sha256
-        tmp = path.with_suffix(".part")
-        tmp.write_bytes(content)
-        os.replace(tmp, path)
+        path = write_atomically(self.folder / sha256, content)
         self._verified.add(sha256)
         return path
 
@@ -307,7 +304,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_frame_arguments(parser, default_fps=1, resize=False)
 
 
-def plan(args: argparse.Namespace) -> ConversionPlan:
+def prepare(args: argparse.Namespace) -> Conversion:
+    """The episodes to write (one one-frame episode per PixMo point sample) and their features."""
     if args.image_size < 8:
         raise ValueError(f"--image-size must be at least 8 pixels, got {args.image_size}.")
     if not 0 <= args.pad_value <= 255:
@@ -323,7 +321,7 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
         )
     skips = SkipTally()
     store = ImageStore(args.images, download=args.download, timeout=args.timeout)
-    return ConversionPlan(
+    return Conversion(
         features=waypoint_features({args.camera: (args.image_size, args.image_size)}, use_videos=args.video),
         episodes=_episodes(args, files, store, skips),
         fps=args.fps,
@@ -332,5 +330,8 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
 
 
 register_source(
-    "pixmo", "PixMo-Points single-point samples (PixMo-One-Point) as one-frame episodes", add_arguments, plan
+    "pixmo",
+    "PixMo-Points single-point samples (PixMo-One-Point) as one-frame episodes",
+    add_arguments,
+    prepare,
 )

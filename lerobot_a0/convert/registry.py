@@ -1,7 +1,7 @@
 """The sources of ``lerobot-a0-convert``: each source module registers one here, the CLI reads them.
 
-A source adds its own arguments to its subcommand and turns the parsed arguments into a
-`ConversionPlan` (features and lazy episodes); `lerobot_a0.convert.cli` owns everything the
+A source adds its own arguments to its subcommand and prepares, from the parsed arguments, a
+`Conversion` (features and lazy episodes); `lerobot_a0.convert.cli` owns everything the
 sources share (output folder, resume, strict, split, progress bar, summary).
 """
 
@@ -15,8 +15,9 @@ from ..data.writer import Episode
 
 
 @dataclass
-class ConversionPlan:
-    """What a source hands the shared driver: the features, the lazy episodes and the frame rate."""
+class Conversion:
+    """What a source hands the shared driver: the features, the lazy episodes to write and the frame
+    rate."""
 
     features: dict[str, dict]
     episodes: Iterable[Episode]
@@ -31,7 +32,7 @@ class Source:
     name: str
     help: str
     add_arguments: Callable[[argparse.ArgumentParser], None]
-    plan: Callable[[argparse.Namespace], ConversionPlan]
+    prepare: Callable[[argparse.Namespace], Conversion]
 
 
 _SOURCES: dict[str, Source] = {}
@@ -41,12 +42,14 @@ def register_source(
     name: str,
     help: str,
     add_arguments: Callable[[argparse.ArgumentParser], None],
-    plan: Callable[[argparse.Namespace], ConversionPlan],
+    prepare: Callable[[argparse.Namespace], Conversion],
 ) -> Source:
     """Make ``lerobot-a0-convert <name>`` available; call once at the bottom of a source module."""
-    if name in _SOURCES and _SOURCES[name].plan is not plan:
-        raise ValueError(f"A conversion source named {name!r} is already registered ({_SOURCES[name].plan}).")
-    _SOURCES[name] = Source(name, help, add_arguments, plan)
+    if name in _SOURCES and _SOURCES[name].prepare is not prepare:
+        raise ValueError(
+            f"A conversion source named {name!r} is already registered ({_SOURCES[name].prepare})."
+        )
+    _SOURCES[name] = Source(name, help, add_arguments, prepare)
     return _SOURCES[name]
 
 

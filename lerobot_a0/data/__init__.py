@@ -1,4 +1,4 @@
-"""The A0 data contract: dataset keys, waypoint labels and a resumable writer."""
+"""The A0 data contract: dataset keys, waypoint labels, a resumable writer and its repair."""
 
 from .contract import (
     ACTION,
@@ -16,9 +16,8 @@ from .contract import (
     validate_waypoints,
     waypoint_features,
 )
+from .repair import DatasetRepairError, RepairReport, repair_dataset
 from .waypoints import (
-    denormalize_points,
-    normalize_points,
     single_point_label,
     track_waypoint_labels,
     waypoints_from_track,
@@ -42,17 +41,18 @@ __all__ = [
     "TASK",
     "WAYPOINTS",
     "WAYPOINTS_MASK",
+    "DatasetRepairError",
     "Episode",
     "EpisodeError",
+    "RepairReport",
     "WaypointDatasetWriter",
     "WriteSummary",
     "camera_names",
-    "denormalize_points",
     "image_key",
     "load_split",
-    "normalize_points",
     "original_image_size",
     "record_original_image_size",
+    "repair_dataset",
     "single_point_label",
     "split_of",
     "track_waypoint_labels",

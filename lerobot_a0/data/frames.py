@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from lerobot_a0.model.geometry import Letterbox
+from lerobot_a0.letterbox import Letterbox
 
 
 def stored_frame_size(height: int, width: int, model_input_size: int | None) -> tuple[int, int]:

@@ -4,18 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..camera import pixels_to_uv, uv_to_pixels
+from ..camera import pixels_to_uv
 from .contract import DEFAULT_NUM_WAYPOINTS
-
-
-def normalize_points(points_xy: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Pixel (x, y) -> (u, v) = (x / W, y / H) of the original image, float32 as labels are stored."""
-    return pixels_to_uv(points_xy, width, height).astype(np.float32)
-
-
-def denormalize_points(points_uv: np.ndarray, width: int, height: int) -> np.ndarray:
-    """(u, v) -> pixel (x, y) of the original image, float32."""
-    return uv_to_pixels(points_uv, width, height).astype(np.float32)
 
 
 def waypoints_from_track(
@@ -41,7 +31,7 @@ def waypoints_from_track(
     if stride < 1:
         raise ValueError(f"stride must be >= 1, got {stride}.")
     indices = np.minimum(start + stride * np.arange(num_waypoints), len(track) - 1)
-    return normalize_points(track[indices], width, height)
+    return pixels_to_uv(track[indices], width, height, dtype=np.float32)
 
 
 def track_waypoint_labels(
@@ -67,7 +57,9 @@ def single_point_label(
     point_xy: np.ndarray, width: int, height: int, num_waypoints: int = DEFAULT_NUM_WAYPOINTS
 ):
     """A contact-point-only label (PixMo-One-Point pretraining): mask [1, 0, ..., 0]."""
-    waypoints = np.repeat(normalize_points(np.asarray(point_xy)[None], width, height), num_waypoints, axis=0)
+    waypoints = np.repeat(
+        pixels_to_uv(np.asarray(point_xy)[None], width, height, dtype=np.float32), num_waypoints, axis=0
+    )
     mask = np.zeros(num_waypoints, dtype=np.float32)
     mask[0] = 1.0
     return waypoints, mask

@@ -10,6 +10,11 @@ Bookkeeping lives next to LeRobot's own metadata, in ``meta/a0_episodes.json``:
 ``{"source_ids": [...], "split": {"train": [episode_index, ...], "test": [...]}, "test_fraction": 0.2}``.
 Episode ``i`` of the LeRobot dataset is ``source_ids[i]``. Train on the train split with
 ``--dataset.episodes='[...]'`` (see `load_split`).
+
+Every saved episode is durable at once: its data and episodes rows sit in files of their own,
+closed before the next episode starts, so a killed process (SIGKILL, the OOM killer) loses at
+most the episode in flight. Resuming repairs what the kill left (`repair_dataset`); closing merges
+the one-episode files into LeRobot-sized ones (`consolidate_episode_files`).
 """
 
 from __future__ import annotations
@@ -17,19 +22,22 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..files import write_json_atomically
 from .contract import TASK, WAYPOINTS, WAYPOINTS_MASK, validate_waypoints
+from .episode_files import INFO_BACKUP_FILE, INFO_FIELDS_NOT_BACKED_UP, INFO_FILE, consolidate_episode_files
 
 logger = logging.getLogger(__name__)
 
 BOOKKEEPING_FILE = "meta/a0_episodes.json"
 DEFAULT_TEST_FRACTION = 0.2
+# A file-size limit (MB) below any file's size: LeRobot then starts new files for every episode.
+ONE_EPISODE_PER_FILE_MB = 1e-6
 
 
 class EpisodeError(ValueError):
@@ -67,6 +75,14 @@ class WriteSummary:
         return "\n".join(lines)
 
 
+def quiet_episode_progress() -> None:
+    """Hide the progress bar LeRobot's parquet conversion prints for every saved episode (the
+    writers show one bar for the whole dataset); for command-line entry points."""
+    import datasets
+
+    datasets.disable_progress_bars()
+
+
 def split_of(source_id: str, test_fraction: float = DEFAULT_TEST_FRACTION, seed: int = 0) -> str:
     """Deterministic split of one episode from a hash of its source id: stable under resume and
     reordering, and ``test_fraction`` of the episodes on average (the paper splits 8:2)."""
@@ -97,12 +113,6 @@ def load_split(root: str | Path, split: str) -> list[int]:
             "dataset writer, so it has no train/test split. Evaluate on all episodes instead."
         )
     return list(bookkeeping["split"][split])
-
-
-def _write_json_atomically(path: Path, payload: dict) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(payload, indent=1))
-    os.replace(tmp, path)
 
 
 class WaypointDatasetWriter:
@@ -138,26 +148,14 @@ class WaypointDatasetWriter:
         self.root = Path(root)
         self.strict = strict
         self.summary = WriteSummary()
-        has_dataset = (self.root / "meta" / "info.json").exists()
         if self.root.exists() and not resume:
             raise FileExistsError(
                 f"Output folder {self.root} already exists. Pass resume=True (CLI: --resume) to continue "
                 "writing into it, or choose another output folder; nothing was overwritten."
             )
-        if resume and has_dataset:
-            self.dataset = LeRobotDataset.resume(
-                repo_id, root=self.root, image_writer_threads=image_writer_threads
-            )
-            stored = {k: tuple(v["shape"]) for k, v in self.dataset.meta.features.items()}
-            wanted = {k: tuple(v["shape"]) for k, v in features.items()}
-            mismatched = {k: (stored.get(k), s) for k, s in wanted.items() if stored.get(k) != s}
-            if mismatched:
-                self.dataset.finalize()
-                raise ValueError(
-                    f"Cannot resume {self.root}: its features differ from this run's (stored, wanted): "
-                    f"{mismatched}. Use the same conversion options as the first run, or write to a new "
-                    "folder."
-                )
+        created = not (resume and self.root.exists() and _holds_dataset(self.root))
+        if not created:
+            self.dataset = self._resume(repo_id, features, image_writer_threads)
         else:
             if resume and self.root.exists():
                 if any(self.root.iterdir()):
@@ -175,18 +173,44 @@ class WaypointDatasetWriter:
                 use_videos=any(v["dtype"] == "video" for v in features.values()),
                 image_writer_threads=image_writer_threads,
             )
+        _one_episode_per_file(self.dataset.meta.info)
+        self._info_backup = None
+        self._back_up_info()
         self.bookkeeping = load_bookkeeping(self.root)
-        if len(self.bookkeeping["source_ids"]) != self.dataset.meta.total_episodes:
-            raise ValueError(
-                f"{self.root / BOOKKEEPING_FILE} lists {len(self.bookkeeping['source_ids'])} episodes but "
-                f"the dataset holds {self.dataset.meta.total_episodes}; the folder was modified outside "
-                "lerobot_a0. Write to a new folder."
-            )
         self.bookkeeping["test_fraction"] = test_fraction
+        if created:  # from now on the repair keeps only the episodes listed here
+            write_json_atomically(self.root / BOOKKEEPING_FILE, self.bookkeeping)
         self._done = set(self.bookkeeping["source_ids"])
         self._test_fraction = test_fraction
         self._split_seed = split_seed
         self._closed = False
+
+    def _resume(self, repo_id: str, features: Mapping[str, dict], image_writer_threads: int):
+        """Open the dataset at ``root`` for appending, once what a hard kill left is repaired."""
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        # Imported when needed, as the repair reads this module's bookkeeping.
+        from .repair import DatasetRepairError, load_dataset_info, repair_dataset
+
+        stored = {k: tuple(v["shape"]) for k, v in load_dataset_info(self.root).features.items()}
+        wanted = {k: tuple(v["shape"]) for k, v in features.items()}
+        mismatched = {k: (stored.get(k), s) for k, s in wanted.items() if stored.get(k) != s}
+        if mismatched:
+            raise DatasetRepairError(
+                f"Cannot resume {self.root}: its features differ from this run's (stored, wanted): "
+                f"{mismatched}. Use the same conversion options as the first run, or write to a new "
+                "folder."
+            )
+        repair_dataset(self.root)
+        dataset = LeRobotDataset.resume(repo_id, root=self.root, image_writer_threads=image_writer_threads)
+        listed = len(load_bookkeeping(self.root)["source_ids"])
+        if listed != dataset.meta.total_episodes:
+            raise DatasetRepairError(
+                f"{self.root / BOOKKEEPING_FILE} lists {listed} episodes but the dataset holds "
+                f"{dataset.meta.total_episodes}; the folder was modified outside lerobot_a0. Write to a "
+                "new folder."
+            )
+        return dataset
 
     # ------------------------------------------------------------------ context manager
     def __enter__(self) -> WaypointDatasetWriter:
@@ -196,13 +220,23 @@ class WaypointDatasetWriter:
         self.close()
 
     def close(self) -> None:
-        """Discard any unfinished episode and finalise, so the folder always holds a loadable dataset."""
+        """Discard any unfinished episode and finalise, so the folder always holds a loadable
+        dataset; merge the one-episode files (LeRobot's loader pays for every file it opens)."""
+        from lerobot.datasets.utils import DEFAULT_DATA_FILE_SIZE_IN_MB, DEFAULT_VIDEO_FILE_SIZE_IN_MB
+
         if self._closed:
             return
         self._closed = True
         if self.dataset.has_pending_frames():
             self.dataset.clear_episode_buffer()
         self.dataset.finalize()
+        info = self.dataset.meta.info
+        consolidate_episode_files(self.root, info.data_path)
+        # Back to LeRobot's file sizes, so that a later writer (lerobot-record --resume, the
+        # dataset tools) groups episodes as usual.
+        info.data_files_size_in_mb = DEFAULT_DATA_FILE_SIZE_IN_MB
+        info.video_files_size_in_mb = DEFAULT_VIDEO_FILE_SIZE_IN_MB
+        write_json_atomically(self.root / INFO_FILE, info.to_dict(), indent=4)
 
     # ------------------------------------------------------------------ writing
     def has_episode(self, source_id: str) -> bool:
@@ -233,16 +267,36 @@ class WaypointDatasetWriter:
             if self.dataset.has_pending_frames():
                 self.dataset.clear_episode_buffer()
             return self._fail(episode.source_id, err)
+        self._close_episode_files()
         index = len(self.bookkeeping["source_ids"])
         self.bookkeeping["source_ids"].append(episode.source_id)
         self.bookkeeping["split"][split_of(episode.source_id, self._test_fraction, self._split_seed)].append(
             index
         )
-        _write_json_atomically(self.root / BOOKKEEPING_FILE, self.bookkeeping)
+        write_json_atomically(self.root / BOOKKEEPING_FILE, self.bookkeeping)
+        self._back_up_info()
         self._done.add(episode.source_id)
         self.summary.written += 1
         self.summary.frames += num_frames
         return index
+
+    def _close_episode_files(self) -> None:
+        """Write the footers of the episode just saved: LeRobot closes its data and episodes
+        parquet writers only when it rotates files or finalises. `close_writer` is the data
+        writer's own method; the metadata's `_close_writer` flushes its buffer of up to 10
+        episodes rows and closes (what its `finalize` runs, without the flag that makes
+        `finalize` run once). The next episode starts new files (`_one_episode_per_file`)."""
+        self.dataset.writer.close_writer()
+        self.dataset.meta._close_writer()
+
+    def _back_up_info(self) -> None:
+        """Copy info.json, less what the repair recounts, when it changed (the first episode adds
+        the videos' codec info): LeRobot rewrites info.json in place, which a kill can truncate."""
+        info = self.dataset.meta.info.to_dict()
+        backup = {k: v for k, v in info.items() if k not in INFO_FIELDS_NOT_BACKED_UP}
+        if backup != self._info_backup:
+            write_json_atomically(self.root / INFO_BACKUP_FILE, backup, indent=4)
+            self._info_backup = backup
 
     def _checked_frame(self, frame: Mapping[str, object], episode: Episode, frame_index: int) -> dict:
         frame = dict(frame)
@@ -261,6 +315,24 @@ class WaypointDatasetWriter:
         logger.warning("skipping episode %s: %s", source_id, reason)
         self.summary.failed[source_id] = reason
         return None
+
+
+def _holds_dataset(root: Path) -> bool:
+    """Whether ``root`` holds a dataset to resume: its info.json, or the writer's copy of it."""
+    return (root / INFO_FILE).exists() or (root / INFO_BACKUP_FILE).exists()
+
+
+def _one_episode_per_file(info) -> None:
+    """Make LeRobot start new data, episodes and video files for every episode.
+
+    LeRobot 0.6.1 moves to a new file when the current one would pass ``data_files_size_in_mb``
+    (``video_files_size_in_mb`` for the mp4s); below any file's size, every episode gets files of
+    its own. Nothing ever reopens a closed file then: LeRobot's ParquetWriter would overwrite it,
+    and its video writer would rewrite the last mp4 to append to it. The limit is set in memory
+    (it reaches info.json with the next episode) and reset to LeRobot's defaults on close.
+    """
+    info.data_files_size_in_mb = ONE_EPISODE_PER_FILE_MB
+    info.video_files_size_in_mb = ONE_EPISODE_PER_FILE_MB
 
 
 def write_waypoint_dataset(
@@ -293,11 +365,3 @@ def write_waypoint_dataset(
                 failed=len(writer.summary.failed),
             )
     return writer.summary
-
-
-def iter_episode_frames(dataset, episode_index: int) -> Iterator[dict]:
-    """Frames of one episode of a loaded LeRobotDataset (for tests and offline evaluation)."""
-    start = int(dataset.meta.episodes["dataset_from_index"][episode_index])
-    stop = int(dataset.meta.episodes["dataset_to_index"][episode_index])
-    for index in range(start, stop):
-        yield dataset[index]

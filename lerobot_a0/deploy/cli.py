@@ -22,7 +22,8 @@ import draccus
 from lerobot.robots import RobotConfig
 
 from lerobot_a0.calibration import CalibrationError
-from lerobot_a0.planner.execution import ActionExecutionPlanner, MotionSettings
+from lerobot_a0.planner.execution import ActionExecutionPlanner
+from lerobot_a0.planner.keyframes import MotionSettings
 from lerobot_a0.robots import get_robot_spec
 
 from .errors import DeployError

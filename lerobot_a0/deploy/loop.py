@@ -137,7 +137,11 @@ class Deployment:
         return frame, camera
 
     # ------------------------------------------------------------------ one episode
-    def plan(self, frame: RGBDFrame, camera: CameraModel) -> tuple[np.ndarray, ExecutionPlan, SafetyReport]:
+    def predict_motion(
+        self, frame: RGBDFrame, camera: CameraModel
+    ) -> tuple[np.ndarray, ExecutionPlan, SafetyReport]:
+        """The waypoints predicted on ``frame``, the motion planned from them and its safety report;
+        raises `DeployError` when no motion can be planned."""
         task = self.settings.task
         waypoints = np.asarray(self.waypoints.predict(frame.rgb, task), dtype=np.float64)
         height, width = frame.depth.shape
@@ -163,7 +167,7 @@ class Deployment:
 
     def run_episode(self, index: int = 0) -> EpisodeReport:
         frame, camera = self.observe()
-        waypoints, plan, safety = self.plan(frame, camera)
+        waypoints, plan, safety = self.predict_motion(frame, camera)
         image = draw_plan(frame.rgb, waypoints, safety.tcp_path, camera.intrinsics, camera.camera_to_base)
         preview = save_png(image, self.preview_dir / f"episode_{index:03d}.png")
         report = EpisodeReport(index, waypoints, plan, safety, preview)

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_a0.camera import project, uv_to_pixels
+from lerobot_a0.visualization import draw_waypoints
 
 WAYPOINT_COLORS = [(255, 40, 40), (255, 160, 0), (255, 230, 0), (120, 220, 0), (0, 200, 255)]
 PATH_COLOR = (40, 255, 120)
@@ -21,31 +22,29 @@ def draw_plan(
 ) -> np.ndarray:
     """RGB image with the planned TCP path (green line, start dot) and the waypoints (numbered dots:
     0 = contact point, red)."""
-    import cv2
+    from PIL import Image, ImageDraw
 
-    image = np.ascontiguousarray(rgb.copy())
-    height, width = image.shape[:2]
+    image = Image.fromarray(np.ascontiguousarray(rgb))
+    draw = ImageDraw.Draw(image)
+    height, width = rgb.shape[:2]
     scale = max(1, round(max(height, width) / 320))
     pixels, depth = project(tcp_path, intrinsics, camera_to_base)
-    visible = np.round(pixels[depth > 0]).astype(np.int32)
+    visible = [(float(x), float(y)) for x, y in pixels[depth > 0]]
     if len(visible) > 1:
-        cv2.polylines(image, [visible.reshape(-1, 1, 2)], False, PATH_COLOR, scale, cv2.LINE_AA)
-    if len(visible):
-        cv2.circle(image, tuple(int(v) for v in visible[0]), 2 * scale, PATH_COLOR, -1, cv2.LINE_AA)
-    for index, (x, y) in enumerate(np.round(uv_to_pixels(waypoints_uv, width, height)).astype(int)):
-        color = WAYPOINT_COLORS[min(index, len(WAYPOINT_COLORS) - 1)]
-        cv2.circle(image, (int(x), int(y)), 3 * scale, color, -1, cv2.LINE_AA)
-        cv2.putText(
-            image,
-            str(index),
-            (int(x) + 4 * scale, int(y) - 2 * scale),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.3 * scale,
-            color,
-            max(1, scale // 2),
-            cv2.LINE_AA,
-        )
-    return image
+        draw.line(visible, fill=PATH_COLOR, width=scale)
+    if visible:
+        (x, y), r = visible[0], 2 * scale
+        draw.ellipse((x - r, y - r, x + r, y + r), fill=PATH_COLOR)
+    draw_waypoints(
+        draw,
+        uv_to_pixels(waypoints_uv, width, height),
+        WAYPOINT_COLORS,
+        line_width=0,
+        contact_radius=4 * scale,
+        radius=3 * scale,
+        numbered=True,
+    )
+    return np.array(image)
 
 
 def save_png(image: np.ndarray, path: Path) -> Path:

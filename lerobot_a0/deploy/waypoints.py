@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checkpoints import NotACheckpointError, load_checkpoint
 from .errors import DeployError
 
 
@@ -34,26 +35,13 @@ class CheckpointWaypoints:
     """A0's prediction on the current frame (its own previous frame at an episode start)."""
 
     def __init__(self, checkpoint: str | Path, device: str = "cpu", seed: int = 0):
-        from lerobot.policies.factory import make_pre_post_processors
-
-        from lerobot_a0.modeling_a0 import A0Policy
-
-        path = Path(checkpoint)
-        if not (path / "config.json").is_file():
+        try:
+            self.policy, self.preprocessor = load_checkpoint(checkpoint, device)
+        except NotACheckpointError as err:
             raise DeployError(
-                f"{path} is not an A0 checkpoint (no config.json): pass a pretrained_model folder, e.g. "
-                "outputs/train/<run>/checkpoints/last/pretrained_model."
-            )
-        self.policy = A0Policy.from_pretrained(str(path))
-        self.policy.config.device = device
-        self.policy.to(device).eval()
-        overrides = {"device_processor": {"device": device}}
-        if (path / "policy_preprocessor.json").is_file():
-            self.preprocessor, _ = make_pre_post_processors(
-                self.policy.config, pretrained_path=str(path), preprocessor_overrides=overrides
-            )
-        else:
-            self.preprocessor, _ = make_pre_post_processors(self.policy.config)
+                f"{Path(checkpoint)} is not an A0 checkpoint (no config.json): pass a pretrained_model "
+                "folder, e.g. outputs/train/<run>/checkpoints/last/pretrained_model."
+            ) from err
         self.device = device
         self.seed = seed
 

@@ -2,7 +2,6 @@
 
 `franka`: the ``a0_franka`` robot (FR3 / Panda through franky-control, imported on connect).
 `so101`: the planner's SO-101 radians <-> LeRobot's own ``so101_follower`` positions;
-`so101_double`: a Python stand-in for its Feetech bus (no serial port), for tests and dry runs;
 `so101_robot`: the ``a0_so101`` robot (LeRobot's ``SO101Follower`` in the planner's radians).
 """
 

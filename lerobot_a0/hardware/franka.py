@@ -35,6 +35,7 @@ ROBOT_TYPE = "a0_franka"
 GRIPPER_WIDTH = "gripper.width"
 GRIPPER_CLOSE = "gripper.close"
 INSTALL_HINT = 'pip install -e ".[franka]"  (franky-control, Python bindings of libfranka)'
+NETWORK_ERROR_TEXT = "Net Exception"  # what franky's control thread rethrows a lost socket as
 
 # FR3 joint position and velocity limits (Franka's published FR3 datasheet values, as in the
 # franky-sim FR3 model): tighter than the Panda's on joints 1, 2, 4, 5 and 6.
@@ -364,7 +365,11 @@ class FrankaFranky(Robot):
         franky = self._franky
         try:
             return call()
-        except franky.NetworkException as err:
+        except (franky.NetworkException, RuntimeError) as err:
+            # When the arm's end of the socket dies mid-motion, franky rethrows libfranka's network
+            # error from its control thread as a bare RuntimeError("Net Exception").
+            if not isinstance(err, franky.NetworkException) and NETWORK_ERROR_TEXT not in str(err):
+                raise
             # No stop command: libfranka's stop waits for an answer that never comes (it hung in
             # franky-sim), and the arm stops on its own when its 1 kHz commands stop arriving.
             self._lost = True

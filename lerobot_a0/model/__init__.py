@@ -1,9 +1,8 @@
-"""A0's network and its parts: encoders, the affordance DiT, diffusion, image geometry, metrics."""
+"""A0's network and its parts: encoders, the affordance DiT, diffusion, metrics."""
 
 from .conditioning import blank_like, position_offset_tokens, split_frames
 from .dit import AffordanceDiT, RMSNorm, build_adaptor
 from .embeddings import TimestepEmbedder, sincos_embedding_1d, sincos_embedding_nd
-from .geometry import Letterbox
 from .metrics import WaypointErrors, waypoint_mae_px
 from .official import OfficialFramePreprocessor
 from .text import FrozenTextEncoder, TextConditioner, TextEmbeddingCache, packaged_minilm_path
@@ -14,7 +13,6 @@ __all__ = [
     "ConvImageEncoder",
     "FrozenModule",
     "FrozenTextEncoder",
-    "Letterbox",
     "OfficialFramePreprocessor",
     "RMSNorm",
     "SiglipImageEncoder",

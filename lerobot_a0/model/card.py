@@ -19,6 +19,7 @@ if TYPE_CHECKING:
 
 TEMPLATE_NAME = "a0_model_card.md"
 PRESETS = {(2048, 28): "a0_1b", (1024, 14): "a0_170m"}
+DEFAULT_EXAMPLE_TASK = "push the red square to the left"  # the card's usage example without a dataset
 
 
 def template_path() -> Path:
@@ -65,31 +66,26 @@ def render_model_card(
         model_name="a0",
         datasets=dataset_repo_id,
     )
-    training = None
-    if train_config is not None:
-        from lerobot.__version__ import __version__ as lerobot_version
+    dataset = _dataset_section(dataset_meta)
+    context = {
+        **_model_section(config),
+        "dataset": dataset,
+        "dataset_repo_id": dataset_repo_id,
+        "training": _training_section(train_config),
+        "repo_id": config.repo_id or "<hf_user>/<model>",
+        "example_task": dataset["tasks"][0] if dataset and dataset["tasks"] else DEFAULT_EXAMPLE_TASK,
+        "imported_from": imported_from,
+    }
+    card = ModelCard.from_template(
+        card_data, template_str=template_path().read_text(encoding="utf-8"), **context
+    )
+    if validate:  # asks the hub to check the YAML header, as LeRobot's own cards do
+        card.validate()
+    return card
 
-        optimizer = getattr(train_config, "optimizer", None)
-        training = {
-            "steps": train_config.steps,
-            "batch_size": train_config.batch_size,
-            "seed": train_config.seed,
-            "optimizer": getattr(optimizer, "type", None),
-            "lr": getattr(optimizer, "lr", None),
-            "lerobot_version": lerobot_version,
-        }
-    dataset = None
-    example_task = "push the red square to the left"
-    if dataset_meta is not None:
-        tasks = [str(task) for task in dataset_meta.tasks.index]
-        dataset = {
-            "repo_id": dataset_meta.repo_id,
-            "episodes": dataset_meta.total_episodes,
-            "frames": dataset_meta.total_frames,
-            "fps": dataset_meta.fps,
-            "tasks": tasks,
-        }
-        example_task = tasks[0] if tasks else example_task
+
+def _model_section(config: A0Config) -> dict:
+    """The architecture, the diffusion, the inputs and the planner, as the template names them."""
     _, height, width = config.image_shape
     vision = (
         f"trainable CNN ({config.image_size} x {config.image_size} input, channels "
@@ -97,7 +93,7 @@ def render_model_card(
         if config.vision_encoder == "conv"
         else f"`{config.vision_encoder_name_or_path}` (SigLIP, frozen)"
     )
-    context = {
+    return {
         "preset": preset_name(config),
         "hidden_size": config.hidden_size,
         "depth": config.depth,
@@ -118,18 +114,36 @@ def render_model_card(
         "image_key": config.image_key,
         "image_width": width,
         "image_height": height,
-        "dataset": dataset,
-        "dataset_repo_id": dataset_repo_id,
-        "training": training,
-        "repo_id": config.repo_id or "<hf_user>/<model>",
-        "example_task": example_task,
-        "imported_from": imported_from,
         "convention": config.convention,
         "rms_norm_variant": config.rms_norm_variant,
     }
-    card = ModelCard.from_template(
-        card_data, template_str=template_path().read_text(encoding="utf-8"), **context
-    )
-    if validate:  # asks the hub to check the YAML header, as LeRobot's own cards do
-        card.validate()
-    return card
+
+
+def _dataset_section(dataset_meta) -> dict | None:
+    """The training dataset's size and tasks (None without its metadata)."""
+    if dataset_meta is None:
+        return None
+    return {
+        "repo_id": dataset_meta.repo_id,
+        "episodes": dataset_meta.total_episodes,
+        "frames": dataset_meta.total_frames,
+        "fps": dataset_meta.fps,
+        "tasks": [str(task) for task in dataset_meta.tasks.index],
+    }
+
+
+def _training_section(train_config) -> dict | None:
+    """The lerobot-train run: steps, batch, seed, optimizer (None for a card written outside it)."""
+    if train_config is None:
+        return None
+    from lerobot.__version__ import __version__ as lerobot_version
+
+    optimizer = getattr(train_config, "optimizer", None)
+    return {
+        "steps": train_config.steps,
+        "batch_size": train_config.batch_size,
+        "seed": train_config.seed,
+        "optimizer": getattr(optimizer, "type", None),
+        "lr": getattr(optimizer, "lr", None),
+        "lerobot_version": lerobot_version,
+    }

@@ -21,9 +21,9 @@ import torch
 import torch.nn.functional as F  # noqa: N812  (the PyTorch idiom)
 from torch import nn
 
-from .embeddings import TimestepEmbedder, sincos_embedding_1d, sincos_embedding_nd
+from lerobot_a0.configuration_a0 import RMS_NORM_VARIANTS
 
-RMS_NORM_VARIANTS = ("standard", "variance")
+from .embeddings import TimestepEmbedder, sincos_embedding_1d, sincos_embedding_nd
 
 
 class RMSNorm(nn.RMSNorm):

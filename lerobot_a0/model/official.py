@@ -4,7 +4,8 @@ The authors' model was trained on frames padded to a square at their native reso
 SigLIP's mean colour anchored at the top-left, then put through SigLIP's own image processor
 (resize to 384 x 384, bicubic, mean/std 0.5); its waypoints are (u, v) in [0, 1] of the original
 frame, diffused as such; a blank previous frame is a uniform grey at SigLIP's mean. The project's
-own convention (`Letterbox`, centred, [-1, 1]) lives in `geometry.py` and `diffusion.py`.
+own convention (`Letterbox`, centered, [-1, 1]) lives in `lerobot_a0.letterbox` and `diffusion.py`;
+`conventions.py` wraps both as the objects `A0Policy` calls.
 """
 
 from __future__ import annotations

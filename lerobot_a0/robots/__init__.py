@@ -1,4 +1,4 @@
-"""The arms of A0's planner, as MJCF built from the manufacturers' published kinematics.
+"""The arms of A0's planner, as MuJoCo models built from the manufacturers' published kinematics.
 
 The two arms of the A0 benchmark (``ROBOT_NAMES``: the simulator runs them) and the planner-only
 SO-101 (``PLANNER_ONLY_ROBOTS``: the planner and real-robot drivers read it, the simulator does not
@@ -19,7 +19,7 @@ imports none of them. Frame conventions (shared by every robot, relied on by the
 * Helper sites (TCP, flange) are in group 4, hidden in renders and depth.
 
 ``MENAGERIE_ROOT``: with ``robot_source="auto"`` (the default) or ``"menagerie"``, a local
-mujoco_menagerie checkout named by this variable supplies the arm instead of the built-in MJCF
+mujoco_menagerie checkout named by this variable supplies the arm instead of the built-in model
 (`robots.menagerie`: names are prefixed ``<robot>_``, the helper sites, palm box and, for the Gen3,
 the built-in gripper are added with MjSpec). Unset, the built-in models load, offline, as always.
 Tested against a stand-in with menagerie's layout and names (primitive shapes), not against a
@@ -34,9 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .description import ArmDescription, actuator_name, joint_name
 from .kinova_gen3 import kinova_gen3_description
-from .menagerie import ROBOT_SOURCES, menagerie_spec_fields, resolve_source, robot_alone
-from .mjcf import ArmDescription, actuator_name, arm_mjcf, arm_mjcf_sections, joint_name
+from .menagerie import ROBOT_SOURCES, attach_robot, menagerie_spec_fields, resolve_source, robot_alone
 from .panda import panda_description
 from .so101 import so101_description
 
@@ -81,7 +81,7 @@ class RobotSpec:
     model_file: str | None = None  # the menagerie XML, for source "menagerie"
     # IK weight of the turn about the approach axis (1: the full pose; < 1 for an arm with fewer
     # than 6 joints, which trades it against the approach axis) and the arm's reach (m) from
-    # ``reach_center`` (base frame), for error messages; see `mjcf.ArmDescription`.
+    # ``reach_center`` (base frame), for error messages; see `description.ArmDescription`.
     approach_yaw_cost: float = 1.0
     reach_center: tuple[float, float, float] | None = None
     reach: float | None = None
@@ -94,20 +94,28 @@ class RobotSpec:
     def mjcf(self) -> str:
         """Self-contained MJCF of the built-in robot (root body at the origin)."""
         self._require_builtin("mjcf()")
-        return arm_mjcf(_arm_description(self.name))
+        return self.model_spec().to_xml()
 
-    def mjcf_sections(self) -> dict[str, str]:
-        """The same MJCF split by section, for embedding in a scene document."""
-        self._require_builtin("mjcf_sections()")
-        return arm_mjcf_sections(_arm_description(self.name))
+    def model_spec(self):
+        """The robot alone as an editable `mujoco.MjSpec` (root body at the origin), for either source."""
+        if self.source == "menagerie":
+            return robot_alone(self.name, Path(self.model_file))
+        from .mjcf import arm_spec  # here, not at import time: the package stays importable without MuJoCo
+
+        return arm_spec(_arm_description(self.name))
 
     def model(self):
         """The robot alone, compiled (a `mujoco.MjModel`; root body at the origin), for either source."""
-        import mujoco
+        return self.model_spec().compile()
 
+    def add_to(self, scene) -> None:
+        """Add the robot to the `mujoco.MjSpec` ``scene`` at the world origin, for either source."""
         if self.source == "menagerie":
-            return robot_alone(self.name, Path(self.model_file)).compile()
-        return mujoco.MjModel.from_xml_string(self.mjcf())
+            attach_robot(scene, self.name, Path(self.model_file))
+        else:
+            from .mjcf import add_arm
+
+            add_arm(scene, scene.worldbody, _arm_description(self.name))
 
     def gripper_opening(self, finger_positions: np.ndarray) -> float:
         """Opening between the pads given the two finger joint positions, within [0, max_opening]

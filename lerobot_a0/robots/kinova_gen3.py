@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .description import ArmDescription, GripperDescription
 from .kinematics import ClassicDH, chain_from_classic_dh, rot_x
-from .mjcf import ArmDescription, GripperDescription
 
 GEN3_BASE = rot_x(np.pi)
 GEN3_DH = [

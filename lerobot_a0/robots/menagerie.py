@@ -1,8 +1,9 @@
-"""The arms from a local mujoco_menagerie checkout (``MENAGERIE_ROOT``) instead of the built-in MJCF.
+"""The arms from a local mujoco_menagerie checkout (``MENAGERIE_ROOT``) instead of the built-in models.
 
 ``robot_source`` picks the model of a robot:
 
-* ``"builtin"``: the project's MJCF (`robots.panda`, `robots.kinova_gen3`); needs nothing.
+* ``"builtin"``: the project's models (`robots.mjcf`, with the numbers of `robots.panda` and
+  `robots.kinova_gen3`); needs nothing.
 * ``"menagerie"``: ``$MENAGERIE_ROOT/franka_emika_panda/panda.xml`` (arm + Franka Hand) or
   ``$MENAGERIE_ROOT/kinova_gen3/gen3.xml`` (arm only); an error when it is not there.
 * ``"auto"`` (default): menagerie when ``MENAGERIE_ROOT`` is set and holds the robot's file, else
@@ -28,7 +29,6 @@ closing along world y): it is solved by IK on the loaded model, starting at the 
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import warnings
 from dataclasses import dataclass
@@ -37,9 +37,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .description import HELPER_SITE_GROUP, tcp_frame
 from .kinematics import matrix_to_quat
 from .kinova_gen3 import GEN3_HOME, GEN3_VELOCITY_LIMITS, kinova_gen3_description
-from .mjcf import HELPER_SITE_GROUP, arm_mjcf, tcp_frame
 from .panda import PANDA_HOME, PANDA_VELOCITY_LIMITS, panda_description
 
 ENV_VAR = "MENAGERIE_ROOT"
@@ -204,16 +204,11 @@ def attach_robot(scene: mujoco.MjSpec, name: str, path: Path) -> None:
 
 def _attach_builtin_gripper(scene: mujoco.MjSpec, name: str, body: str, pos, quat) -> None:
     """The built-in gripper of ``name`` on ``body`` at (pos, quat), with the built-in names."""
-    import mujoco
+    from .mjcf import add_gripper
 
-    description = kinova_gen3_description()
-    # An unnamed copy of the built-in arm names its gripper "_hand", "_tcp", ...; the prefix restores
-    # "kinova_gen3_hand", ... so the gripper is named exactly as in the built-in model.
-    builtin = mujoco.MjSpec.from_string(arm_mjcf(dataclasses.replace(description, name="")))
-    hand = builtin.body("_hand")
-    hand.pos = [0.0, 0.0, 0.0]
-    hand.quat = _quat(description.gripper.mount[:3, :3])
-    scene.body(body).add_frame(pos=pos, quat=quat).attach_body(hand, name, "")
+    gripper = kinova_gen3_description().gripper
+    frame = scene.body(body).add_frame(pos=pos, quat=quat)
+    add_gripper(scene, frame, name, gripper, pos=[0.0, 0.0, 0.0], quat=_quat(gripper.mount[:3, :3]))
 
 
 def robot_alone(name: str, path: Path) -> mujoco.MjSpec:

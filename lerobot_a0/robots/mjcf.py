@@ -1,4 +1,4 @@
-"""Write an arm + parallel gripper description as a self-contained MJCF document.
+"""Build an arm + parallel gripper (`robots.description`) into a `mujoco.MjSpec`: the built-in models.
 
 Geometry is primitive on purpose (capsules along the DH offsets, a cylinder per joint housing,
 boxes for the hand and fingers): the kinematics, limits and masses are the manufacturer's, the
@@ -11,232 +11,147 @@ the hand and fingers use the default bit 1 and grasp objects.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from xml.sax.saxutils import quoteattr
-
+import mujoco
 import numpy as np
 
+from .description import (
+    HELPER_SITE_GROUP,
+    ArmDescription,
+    GripperDescription,
+    actuator_name,
+    joint_name,
+    tcp_frame,
+)
 from .kinematics import matrix_to_quat
 
 ARM_CONTYPE, ARM_CONAFFINITY = 2, 0
-HELPER_SITE_GROUP = 4  # groups >= 3 are hidden from renders (and from depth) by default
+VISIBLE_GROUP = 1
+HAND_FRICTION = (1.5, 0.01, 0.001)
+PAD_FRICTION = (2.0, 0.05, 0.001)
+PAD_SOLREF, PAD_SOLIMP = (0.004, 1.0), (0.95, 0.99, 0.001, 0.5, 2.0)
+FINGER_DAMPING, FINGER_ARMATURE = 20.0, 0.2
 
 
-@dataclass(frozen=True)
-class GripperDescription:
-    """A parallel gripper mounted on the flange; lengths in metres along the hand's z (approach)."""
-
-    mount: np.ndarray  # hand frame relative to the flange (4x4)
-    closing_axis: str  # "x" or "y": the hand axis along which the fingers move
-    max_opening: float  # distance between the finger pads when fully open
-    tcp_offset: float  # TCP (center between the pads) along hand z
-    finger_base: float  # where the fingers leave the palm, along hand z
-    finger_tip: float  # end of the fingers, along hand z
-    finger_width: float  # finger extent across the closing axis
-    pad_thickness: float  # finger extent along the closing axis
-    palm_half_size: tuple[float, float, float]  # palm box half extents (hand x, y, z); sits below finger_base
-    coupling_radius: float  # cylinder between flange and palm
-    mass: float  # palm + coupling
-    finger_mass: float
-    grip_force: float  # N each finger pushes with when closed on an object
-    grip_stiffness: float = 2.0e4  # N/m per finger before the force limit is reached
-    rgba: tuple[float, float, float, float] = (0.15, 0.15, 0.15, 1.0)
+def arm_spec(arm: ArmDescription) -> mujoco.MjSpec:
+    """The robot alone, root body ``<name>_base`` at the world origin."""
+    spec = mujoco.MjSpec()
+    spec.modelname = arm.name
+    spec.compiler.degree = False
+    add_arm(spec, spec.worldbody, arm)
+    return spec
 
 
-@dataclass(frozen=True)
-class ArmDescription:
-    """Everything the MJCF writer needs; see `robots.panda` / `robots.kinova_gen3` / `robots.so101` for
-    the sources."""
-
-    name: str
-    bodies: list[np.ndarray]  # n body poses (n joints: 7, or 5 for the SO-101), each relative to its parent
-    flange: np.ndarray  # flange pose relative to body n
-    joint_limits: np.ndarray  # (n, 2) rad
-    velocity_limits: np.ndarray  # (n,) rad/s (not enforced by the simulator; for planners)
-    torque_limits: np.ndarray  # (n,) N m, the servo force range
-    link_masses: np.ndarray  # (n,) kg
-    link_radii: np.ndarray  # (n,) m, capsule radius of each link
-    base_height: float  # height of the static base column
-    base_radius: float
-    kp: np.ndarray  # (n,) servo stiffness N m/rad
-    kv: np.ndarray  # (n,) servo damping N m s/rad
-    joint_damping: float
-    joint_armature: float
-    home: np.ndarray  # (n,) rad
-    gripper: GripperDescription
-    # The IK's weight on the turn about the approach axis (1: the full pose). An arm with fewer than
-    # 6 joints cannot hold every pose; below 1 the approach axis wins when both cannot be met.
-    approach_yaw_cost: float = 1.0
-    # Where the arm's reach is measured from (a point on the first joint's axis, base frame) and the
-    # farthest the TCP gets from it (m): named in "cannot reach" errors. None: not stated.
-    reach_center: tuple[float, float, float] | None = None
-    reach: float | None = None
-    link_rgba: tuple[float, float, float, float] = (0.9, 0.9, 0.9, 1.0)
-    joint_rgba: tuple[float, float, float, float] = (0.25, 0.25, 0.25, 1.0)
-    names: dict[str, str] = field(default_factory=dict)
-
-
-def _vec(values) -> str:
-    return " ".join(f"{float(v):.10g}" for v in values)
-
-
-def _pose_attrs(transform: np.ndarray) -> str:
-    return f'pos="{_vec(transform[:3, 3])}" quat="{_vec(matrix_to_quat(transform[:3, :3]))}"'
-
-
-def joint_name(arm: str, index: int) -> str:
-    return f"{arm}_joint{index}"
-
-
-def actuator_name(arm: str, index: int) -> str:
-    return f"{arm}_actuator{index}"
-
-
-def arm_mjcf_sections(arm: ArmDescription) -> dict[str, str]:
-    """The robot's MJCF split by section (default, worldbody, tendon, equality, actuator) so a scene
-    document can embed it; the root body ``<name>_base`` sits at the origin of its parent."""
+def add_arm(spec: mujoco.MjSpec, parent: mujoco.MjsBody, arm: ArmDescription) -> None:
+    """Add ``arm`` to ``spec``: its root body ``<name>_base`` at the origin of ``parent``, the links,
+    the flange and TCP sites, the gripper, and the joint servos and gripper actuator."""
     n = arm.name
-    lines: list[str] = []
-    indent = "    "
-    depth = 2
-
-    def emit(text: str) -> None:
-        lines.append(indent * depth + text)
-
-    emit(f'<body name="{n}_base">')
-    depth += 1
-    emit(
-        f'<geom name="{n}_base_geom" type="cylinder" size="{arm.base_radius:.4g} {arm.base_height / 2:.4g}" '
-        f'pos="0 0 {arm.base_height / 2:.4g}" rgba="{_vec(arm.link_rgba)}" class="{n}_arm"/>'
+    base = parent.add_body(name=f"{n}_base")
+    half_height = _short(arm.base_height / 2)
+    base.add_geom(
+        name=f"{n}_base_geom",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[_short(arm.base_radius), half_height, 0.0],
+        pos=[0.0, 0.0, half_height],
+        rgba=_precise(arm.link_rgba),
+        **_arm_geom(),
     )
+    body = base
     children = [*arm.bodies[1:], arm.flange]
-    for i, (body, child) in enumerate(zip(arm.bodies, children, strict=True), start=1):
-        emit(f'<body name="{n}_link{i}" {_pose_attrs(body)} gravcomp="1">')
-        depth += 1
-        lo, hi = arm.joint_limits[i - 1]
-        emit(f'<joint name="{joint_name(n, i)}" axis="0 0 1" range="{lo:.10g} {hi:.10g}" class="{n}_arm"/>')
-        radius = float(arm.link_radii[i - 1])
-        mass = float(arm.link_masses[i - 1])
-        segment = child[:3, 3]
-        has_segment = np.linalg.norm(segment) > 1e-3
-        housing_mass = mass * (0.4 if has_segment else 1.0)
-        # Link 1 turns inside the base column, right on the table: visual only.
-        collision = ' contype="0" conaffinity="0"' if i == 1 else ""
-        emit(
-            f'<geom name="{n}_link{i}_housing" type="cylinder" size="{radius:.4g} {radius * 0.9:.4g}" '
-            f'mass="{housing_mass:.4g}" rgba="{_vec(arm.joint_rgba)}" class="{n}_arm"{collision}/>'
+    for i, (pose, child) in enumerate(zip(arm.bodies, children, strict=True), start=1):
+        body = _add_link(body, arm, i, pose, child)
+    body.add_site(name=f"{n}_flange", **_pose(arm.flange), group=HELPER_SITE_GROUP)
+    for i, (low, high) in enumerate(arm.joint_limits, start=1):
+        servo = spec.add_actuator(
+            name=actuator_name(n, i),
+            target=joint_name(n, i),
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            ctrlrange=_precise([low, high]),
+            forcerange=_precise([-arm.torque_limits[i - 1], arm.torque_limits[i - 1]]),
         )
-        if has_segment:
-            emit(
-                f'<geom name="{n}_link{i}_geom" type="capsule" fromto="0 0 0 {_vec(segment)}" '
-                f'size="{radius * 0.85:.4g}" mass="{mass - housing_mass:.4g}" rgba="{_vec(arm.link_rgba)}" '
-                f'class="{n}_arm"{collision}/>'
-            )
-    emit(f'<site name="{n}_flange" {_pose_attrs(arm.flange)} group="{HELPER_SITE_GROUP}"/>')
-    _emit_gripper(arm, emit_lines=lines, depth=depth, indent=indent)
-    for _ in range(len(arm.bodies)):
-        depth -= 1
-        emit("</body>")
-    depth -= 1
-    emit("</body>")
-    body_xml = "\n".join(lines)
+        servo.set_to_position(kp=_precise(arm.kp[i - 1]), kv=_precise(arm.kv[i - 1]))
+    add_gripper(spec, body, n, arm.gripper, **_pose(arm.flange @ arm.gripper.mount))
 
-    g = arm.gripper
-    stroke = g.max_opening / 2  # each finger travels half the opening
-    # Tendon length = mean finger closure in [0, stroke]; gear 1/stroke maps it onto ctrl [0, 1].
-    # Each finger then feels  0.5/stroke * kp * (ctrl - closure/stroke), so:
-    grip_kp = 2.0 * g.grip_stiffness * stroke**2
-    grip_force_limit = 2.0 * stroke * g.grip_force
-    actuators = "\n".join(
-        f'        <position name="{actuator_name(n, i)}" joint="{joint_name(n, i)}" '
-        f'kp="{arm.kp[i - 1]:.10g}" kv="{arm.kv[i - 1]:.10g}" ctrlrange="{arm.joint_limits[i - 1][0]:.10g} '
-        f'{arm.joint_limits[i - 1][1]:.10g}" forcerange="{-arm.torque_limits[i - 1]:.10g} '
-        f'{arm.torque_limits[i - 1]:.10g}"/>'
-        for i in range(1, len(arm.bodies) + 1)
+
+def _add_link(parent: mujoco.MjsBody, arm: ArmDescription, i: int, pose, child) -> mujoco.MjsBody:
+    """Link ``i``: its body at ``pose`` in ``parent``, its hinge, a joint housing and, when the next
+    joint (``child``, in this link's frame) is away from this one, a capsule to it."""
+    n = arm.name
+    link = parent.add_body(name=f"{n}_link{i}", **_pose(pose), gravcomp=1.0)
+    link.add_joint(
+        name=joint_name(n, i),
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=[0.0, 0.0, 1.0],
+        range=_precise(arm.joint_limits[i - 1]),
+        damping=_precise(arm.joint_damping),
+        armature=_precise(arm.joint_armature),
     )
-    return {
-        "default": f"""
-        <default class="{n}_arm">
-            <joint damping="{arm.joint_damping:.10g}" armature="{arm.joint_armature:.10g}"/>
-            <geom contype="{ARM_CONTYPE}" conaffinity="{ARM_CONAFFINITY}" group="1"/>
-        </default>
-        <default class="{n}_hand">
-            <geom group="1" rgba="{_vec(g.rgba)}" friction="1.5 0.01 0.001"/>
-        </default>
-        <default class="{n}_pad">
-            <geom group="1" rgba="{_vec(g.rgba)}" friction="2.0 0.05 0.001" condim="4" solref="0.004 1"
-                  solimp="0.95 0.99 0.001"/>
-            <joint type="slide" damping="20" armature="0.2" range="0 {stroke:.10g}"/>
-        </default>""",
-        "worldbody": body_xml,
-        "tendon": f"""
-        <fixed name="{n}_gripper_tendon">
-            <joint joint="{n}_finger_left" coef="0.5"/>
-            <joint joint="{n}_finger_right" coef="0.5"/>
-        </fixed>""",
-        "equality": f"""
-        <joint joint1="{n}_finger_left" joint2="{n}_finger_right" solref="0.005 1"/>""",
-        "actuator": f"""
-{actuators}
-        <position name="{n}_gripper" tendon="{n}_gripper_tendon" gear="{1.0 / stroke:.10g}"
-                  kp="{grip_kp:.10g}" ctrlrange="0 1"
-                  forcerange="{-grip_force_limit:.10g} {grip_force_limit:.10g}"/>""",
-    }
-
-
-def arm_mjcf(arm: ArmDescription) -> str:
-    """The robot alone as a self-contained MJCF document, root body ``<name>_base`` at the origin."""
-    parts = arm_mjcf_sections(arm)
-    sections = "\n".join(
-        f"    <{tag}>{parts[tag]}\n    </{tag}>" for tag in ("tendon", "equality", "actuator")
+    radius = float(arm.link_radii[i - 1])
+    mass = float(arm.link_masses[i - 1])
+    segment = child[:3, 3]
+    has_segment = np.linalg.norm(segment) > 1e-3
+    housing_mass = mass * (0.4 if has_segment else 1.0)
+    # Link 1 turns inside the base column, right on the table: visual only.
+    collision = {"contype": 0, "conaffinity": 0} if i == 1 else {}
+    link.add_geom(
+        name=f"{n}_link{i}_housing",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[_short(radius), _short(radius * 0.9), 0.0],
+        mass=_short(housing_mass),
+        rgba=_precise(arm.joint_rgba),
+        **{**_arm_geom(), **collision},
     )
-    return f"""<mujoco model={quoteattr(arm.name)}>
-    <compiler angle="radian" autolimits="true"/>
-    <default>{parts["default"]}
-    </default>
-    <worldbody>
-{parts["worldbody"]}
-    </worldbody>
-{sections}
-</mujoco>
-"""
+    if has_segment:
+        link.add_geom(
+            name=f"{n}_link{i}_geom",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0.0, 0.0, 0.0, *_precise(segment)],
+            size=[_short(radius * 0.85), 0.0, 0.0],
+            mass=_short(mass - housing_mass),
+            rgba=_precise(arm.link_rgba),
+            **{**_arm_geom(), **collision},
+        )
+    return link
 
 
-def tcp_frame(g: GripperDescription) -> np.ndarray:
-    """The TCP in the hand frame (4x4): x = finger-closing direction, z = approach (out of the hand)."""
-    closing = np.array([1.0, 0.0, 0.0]) if g.closing_axis == "x" else np.array([0.0, 1.0, 0.0])
-    tcp = np.eye(4)
-    tcp[:3, :3] = np.column_stack([closing, np.cross([0.0, 0.0, 1.0], closing), [0.0, 0.0, 1.0]])
-    tcp[2, 3] = g.tcp_offset
-    return tcp
-
-
-def _emit_gripper(arm: ArmDescription, emit_lines: list[str], depth: int, indent: str) -> None:
-    n, g = arm.name, arm.gripper
-
-    def emit(text: str, extra: int = 0) -> None:
-        emit_lines.append(indent * (depth + extra) + text)
-
-    hand_pose = arm.flange @ g.mount
-    emit(f'<body name="{n}_hand" {_pose_attrs(hand_pose)} gravcomp="1">')
+def add_gripper(
+    spec: mujoco.MjSpec,
+    parent: mujoco.MjsBody | mujoco.MjsFrame,
+    name: str,
+    g: GripperDescription,
+    *,
+    pos,
+    quat,
+) -> None:
+    """Add gripper ``g`` of robot ``name`` to ``spec``: the hand body ``<name>_hand`` at (``pos``,
+    ``quat``) in ``parent``, its TCP site, the two sliding fingers, the tendon and equality that
+    couple them, and the gripper actuator (ctrl 0 open .. 1 closed)."""
+    hand = parent.add_body(name=f"{name}_hand", pos=pos, quat=quat, gravcomp=1.0)
     palm_z = g.finger_base - g.palm_half_size[2]
     coupling_half = max(palm_z - g.palm_half_size[2], 0.0) / 2
     if coupling_half > 1e-3:
-        emit(
-            f'<geom name="{n}_coupling" type="cylinder" size="{g.coupling_radius:.4g} {coupling_half:.4g}" '
-            f'pos="0 0 {coupling_half:.4g}" mass="{g.mass * 0.3:.4g}" class="{n}_hand"/>',
-            1,
+        hand.add_geom(
+            name=f"{name}_coupling",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[_short(g.coupling_radius), _short(coupling_half), 0.0],
+            pos=[0.0, 0.0, _short(coupling_half)],
+            mass=_short(g.mass * 0.3),
+            **_hand_geom(g),
         )
-    emit(
-        f'<geom name="{n}_palm" type="box" size="{_vec(g.palm_half_size)}" pos="0 0 {palm_z:.4g}" '
-        f'mass="{g.mass * (0.7 if coupling_half > 1e-3 else 1.0):.4g}" class="{n}_hand"/>',
-        1,
+    hand.add_geom(
+        name=f"{name}_palm",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=_precise(g.palm_half_size),
+        pos=[0.0, 0.0, _short(palm_z)],
+        mass=_short(g.mass * (0.7 if coupling_half > 1e-3 else 1.0)),
+        **_hand_geom(g),
     )
-    emit(
-        f'<site name="{n}_tcp" {_pose_attrs(tcp_frame(g))} size="0.005" group="{HELPER_SITE_GROUP}" rgba="1 '
-        '0 0 1"/>',
-        1,
+    hand.add_site(
+        name=f"{name}_tcp",
+        **_pose(tcp_frame(g)),
+        group=HELPER_SITE_GROUP,
+        rgba=[1.0, 0.0, 0.0, 1.0],
     )
+    stroke = g.max_opening / 2  # each finger travels half the opening
     closing = tcp_frame(g)[:3, 0]
     length = g.finger_tip - g.finger_base
     across = np.array([0.0, 1.0, 0.0]) if g.closing_axis == "x" else np.array([1.0, 0.0, 0.0])
@@ -244,12 +159,77 @@ def _emit_gripper(arm: ArmDescription, emit_lines: list[str], depth: int, indent
     for side, sign in (("left", 1.0), ("right", -1.0)):
         center = sign * closing * (g.max_opening / 2 + g.pad_thickness / 2)
         center[2] = g.finger_base + length / 2
-        emit(f'<body name="{n}_{side}_finger" pos="{_vec(center)}" gravcomp="1">', 1)
-        emit(f'<joint name="{n}_finger_{side}" axis="{_vec(-sign * closing)}" class="{n}_pad"/>', 2)
-        emit(
-            f'<geom name="{n}_{side}_pad" type="box" size="{_vec(half)}" mass="{g.finger_mass:.4g}" '
-            f'class="{n}_pad"/>',
-            2,
+        finger = hand.add_body(name=f"{name}_{side}_finger", pos=_precise(center), gravcomp=1.0)
+        finger.add_joint(
+            name=f"{name}_finger_{side}",
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=_precise(-sign * closing),
+            range=[0.0, _precise(stroke)],
+            damping=FINGER_DAMPING,
+            armature=FINGER_ARMATURE,
         )
-        emit("</body>", 1)
-    emit("</body>")
+        finger.add_geom(
+            name=f"{name}_{side}_pad",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=_precise(half),
+            mass=_short(g.finger_mass),
+            group=VISIBLE_GROUP,
+            rgba=_precise(g.rgba),
+            friction=list(PAD_FRICTION),
+            condim=4,
+            solref=list(PAD_SOLREF),
+            solimp=list(PAD_SOLIMP),
+        )
+    _add_gripper_drive(spec, name, g)
+
+
+def _add_gripper_drive(spec: mujoco.MjSpec, name: str, g: GripperDescription) -> None:
+    """One position actuator on the mean finger closure; the fingers move together."""
+    stroke = g.max_opening / 2
+    tendon = spec.add_tendon(name=f"{name}_gripper_tendon")
+    for side in ("left", "right"):
+        tendon.wrap_joint(f"{name}_finger_{side}", 0.5)
+    spec.add_equality(
+        type=mujoco.mjtEq.mjEQ_JOINT,
+        name1=f"{name}_finger_left",
+        name2=f"{name}_finger_right",
+        solref=[0.005, 1.0],
+    )
+    # Tendon length = mean finger closure in [0, stroke]; gear 1/stroke maps it onto ctrl [0, 1].
+    # Each finger then feels  0.5/stroke * kp * (ctrl - closure/stroke), so:
+    grip_kp = 2.0 * g.grip_stiffness * stroke**2
+    grip_force_limit = 2.0 * stroke * g.grip_force
+    drive = spec.add_actuator(
+        name=f"{name}_gripper",
+        target=f"{name}_gripper_tendon",
+        trntype=mujoco.mjtTrn.mjTRN_TENDON,
+        gear=[_precise(1.0 / stroke), 0.0, 0.0, 0.0, 0.0, 0.0],
+        ctrlrange=[0.0, 1.0],
+        forcerange=_precise([-grip_force_limit, grip_force_limit]),
+    )
+    drive.set_to_position(kp=_precise(grip_kp))
+
+
+def _arm_geom() -> dict:
+    return {"contype": ARM_CONTYPE, "conaffinity": ARM_CONAFFINITY, "group": VISIBLE_GROUP}
+
+
+def _hand_geom(g: GripperDescription) -> dict:
+    return {"group": VISIBLE_GROUP, "rgba": _precise(g.rgba), "friction": list(HAND_FRICTION)}
+
+
+# The built-in models were first written as MJCF text: shapes and masses with 4 significant
+# digits, poses, limits and gains with 10. Rounding the same way keeps them, and their physics,
+# exactly as they were tuned and evaluated.
+def _short(value: float) -> float:
+    return float(f"{float(value):.4g}")
+
+
+def _precise(values):
+    if np.ndim(values) == 0:
+        return float(f"{float(values):.10g}")
+    return [float(f"{float(v):.10g}") for v in values]
+
+
+def _pose(transform: np.ndarray) -> dict:
+    return {"pos": _precise(transform[:3, 3]), "quat": _precise(matrix_to_quat(transform[:3, :3]))}

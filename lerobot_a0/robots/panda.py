@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .description import ArmDescription, GripperDescription
 from .kinematics import ModifiedDH, chain_from_modified_dh, rot_z
-from .mjcf import ArmDescription, GripperDescription
 
 PANDA_DH = [
     ModifiedDH(a=0.0, d=0.333, alpha=0.0),

@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .description import ArmDescription, GripperDescription
 from .kinematics import UrdfOrigin, chain_from_urdf, rot_y, translate
-from .mjcf import ArmDescription, GripperDescription
 
 SO101_JOINT_NAMES = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
 

@@ -1,4 +1,6 @@
-"""LeRobot `EnvConfig` of the benchmark: ``lerobot-eval --env.type=a0_tabletop --env.task=...``."""
+"""LeRobot `EnvConfig`s of the benchmark: ``lerobot-eval --env.type=a0_tabletop --env.task=...``, and
+``a0_tabletop_oracle``, the same env with the scripted expert's ground-truth waypoints as an extra
+observation. Light to import (no MuJoCo, no experts): `lerobot_a0.sim` registers both at import."""
 
 from __future__ import annotations
 
@@ -11,10 +13,13 @@ from lerobot_a0.data.contract import (
     ACTION,
     CAMERA_EXTRINSICS_SHAPE,
     CAMERA_INTRINSICS_SHAPE,
+    DEFAULT_NUM_WAYPOINTS,
     ENV_CAMERA_EXTRINSICS,
     ENV_CAMERA_INTRINSICS,
     ENV_DEPTH,
+    ENV_ORACLE_WAYPOINTS,
     ENV_STATE,
+    ORACLE_WAYPOINTS,
     env_features_map,
     env_pixels_key,
 )
@@ -22,9 +27,10 @@ from lerobot_a0.data.frames import stored_frame_size
 from lerobot_a0.robots import ROBOT_NAMES, ROBOT_SOURCES
 
 GYM_ID = "lerobot_a0/A0Tabletop-v0"
+ORACLE_GYM_ID = "lerobot_a0/A0TabletopOracle-v0"
 TASK_NAMES = ("place_object", "open_drawer", "press_button", "wipe_board")
 OBS_MODES = ("rgbd", "rgb", "state")
-CAMERA = "front"  # the scene's one camera (`scene.CAMERA_NAME` is this name)
+CAMERA = "front"  # the scene's one camera: the name every other module reads
 
 
 @EnvConfig.register_subclass("a0_tabletop")
@@ -120,3 +126,28 @@ class A0TabletopEnvConfig(EnvConfig):
         if self.pixels_size is not None:
             kwargs["pixels_size"] = self.pixels_size
         return kwargs
+
+
+@EnvConfig.register_subclass("a0_tabletop_oracle")
+@dataclass
+class A0TabletopOracleEnvConfig(A0TabletopEnvConfig):
+    """``a0_tabletop`` with the scripted expert's ground-truth waypoints as an extra observation
+    (``observation.oracle_waypoints``): ``lerobot-eval --env.type=a0_tabletop_oracle
+    --policy.type=a0_oracle`` measures the planner's success with perfect waypoints. Its gym id's
+    entry point is `lerobot_a0.sim.experts.make_oracle_env`, imported only when the env is made."""
+
+    num_waypoints: int = DEFAULT_NUM_WAYPOINTS
+
+    def __post_init__(self):
+        super().__post_init__()
+        waypoints_shape = (self.num_waypoints, 2)
+        self.features[ENV_ORACLE_WAYPOINTS] = PolicyFeature(type=FeatureType.ENV, shape=waypoints_shape)
+        self.features_map[ENV_ORACLE_WAYPOINTS] = ORACLE_WAYPOINTS
+
+    @property
+    def gym_id(self) -> str:
+        return ORACLE_GYM_ID
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {**super().gym_kwargs, "num_waypoints": self.num_waypoints}

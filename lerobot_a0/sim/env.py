@@ -44,8 +44,9 @@ from lerobot_a0.data.contract import (
 from lerobot_a0.data.frames import shrink_frame, stored_frame_size
 from lerobot_a0.robots import available_robots, get_robot_spec
 
+from .config import CAMERA
 from .rendering import RgbdRenderer
-from .scene import CAMERA_NAME, DEFAULT_CAMERA, PHYSICS_TIMESTEP, CameraPlacement, scene_spec
+from .scene import DEFAULT_CAMERA, PHYSICS_TIMESTEP, CameraPlacement, scene_spec
 from .tasks import TabletopTask, TaskOracle, available_tasks, make_task
 
 OBS_MODES = ("rgbd", "rgb", "state")
@@ -133,7 +134,7 @@ class A0TabletopEnv(gym.Env):
         if self.obs_mode in ("rgbd", "rgb"):
             pixels_hw = stored_frame_size(height, width, self.pixels_size)
             entries[ENV_PIXELS] = spaces.Dict(
-                {CAMERA_NAME: spaces.Box(0, 255, shape=(*pixels_hw, 3), dtype=np.uint8)}
+                {CAMERA: spaces.Box(0, 255, shape=(*pixels_hw, 3), dtype=np.uint8)}
             )
         if self.obs_mode == "rgbd":
             entries[ENV_DEPTH] = spaces.Box(0.0, np.inf, shape=(height, width), dtype=np.float32)
@@ -190,7 +191,7 @@ class A0TabletopEnv(gym.Env):
         if self.render_mode is None:
             return None
         if self._frame is None:
-            self._frame, _ = self._ensure_renderer().render(self.data, CAMERA_NAME, depth=False)
+            self._frame, _ = self._ensure_renderer().render(self.data, CAMERA, depth=False)
         return self._frame
 
     def close(self) -> None:
@@ -250,7 +251,7 @@ class A0TabletopEnv(gym.Env):
         self._arm_actuators = np.array([model.actuator(a).id for a in spec.arm_actuators])
         self._gripper_actuator = model.actuator(spec.gripper_actuator).id
         self._finger_qpos = np.array([model.joint(j).qposadr[0] for j in spec.gripper_joints])
-        self._camera_id = model.camera(CAMERA_NAME).id
+        self._camera_id = model.camera(CAMERA).id
 
     def _reset_robot(self) -> None:
         self.data.qpos[self._arm_qpos] = self.robot_spec.home
@@ -272,9 +273,9 @@ class A0TabletopEnv(gym.Env):
             ENV_CAMERA_EXTRINSICS: self.camera_extrinsics.reshape(CAMERA_EXTRINSICS_SHAPE).astype(np.float32),
         }
         if self.obs_mode in ("rgbd", "rgb"):
-            rgb, depth = self._ensure_renderer().render(self.data, CAMERA_NAME, depth=self.obs_mode == "rgbd")
+            rgb, depth = self._ensure_renderer().render(self.data, CAMERA, depth=self.obs_mode == "rgbd")
             self._frame = rgb
-            observation[ENV_PIXELS] = {CAMERA_NAME: shrink_frame(rgb, self.pixels_size)}
+            observation[ENV_PIXELS] = {CAMERA: shrink_frame(rgb, self.pixels_size)}
             if depth is not None:
                 observation[ENV_DEPTH] = depth
         return observation

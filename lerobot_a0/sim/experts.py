@@ -14,9 +14,10 @@ A wiping tool's waypoints are two strokes over the marks on the board (`wipe_str
 oracle's zig-zag has more corners than four points hold): getting the tool there (lift, carry,
 lower) is the planner's job, as it is when the waypoints come from A0.
 
-The module also registers, for ``lerobot-eval``, the env type ``a0_tabletop_oracle``
-(``a0_tabletop`` + an ``oracle_waypoints`` observation holding these waypoints) that the
-``a0_oracle`` policy (`lerobot_a0.modeling_oracle`) executes.
+`make_oracle_env` builds, for ``lerobot-eval``, the env of ``--env.type=a0_tabletop_oracle``
+(`lerobot_a0.sim.config.A0TabletopOracleEnvConfig`: ``a0_tabletop`` + an ``oracle_waypoints``
+observation holding these waypoints) that the ``a0_oracle`` policy (`lerobot_a0.modeling_oracle`)
+executes.
 """
 
 from __future__ import annotations
@@ -26,8 +27,6 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from lerobot.configs import FeatureType, PolicyFeature
-from lerobot.envs.configs import EnvConfig
 
 from lerobot_a0.camera import pixels_to_uv
 from lerobot_a0.data.contract import (
@@ -37,9 +36,7 @@ from lerobot_a0.data.contract import (
     ENV_DEPTH,
     ENV_ORACLE_WAYPOINTS,
     ENV_STATE,
-    ORACLE_WAYPOINTS,
 )
-from lerobot_a0.sim.config import A0TabletopEnvConfig
 
 SETTLE_STEPS = 10  # control steps the last action is held after the plan, so objects come to rest
 
@@ -154,11 +151,6 @@ def path_waypoints(
     return np.vstack([full[:1], select_path_points(full, num_waypoints - 1)])
 
 
-def normalize_pixels(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Pixels (x, y) of the image -> the contract's (u, v) = (x / W, y / H), inside [0, 1]."""
-    return np.clip(pixels_to_uv(pixels, width, height), 0.0, 1.0).astype(np.float32)
-
-
 def _wipe_path(env, oracle) -> np.ndarray:
     """Two strokes over the marks still on the board (the oracle's zig-zag has more corners than
     T - 1 points hold); wiped marks are no longer drawn, so a replan sees only these."""
@@ -190,9 +182,8 @@ def ground_truth_waypoints(env, num_waypoints: int = DEFAULT_NUM_WAYPOINTS) -> n
     """(T, 2) the same, projected into the front camera and normalised: the data contract's waypoints."""
     env = env.unwrapped
     height, width = env.image_size
-    return normalize_pixels(
-        env.project_points(ground_truth_world_waypoints(env, num_waypoints)), width, height
-    )
+    pixels = env.project_points(ground_truth_world_waypoints(env, num_waypoints))
+    return pixels_to_uv(pixels, width, height, clip=True, dtype=np.float32)
 
 
 @dataclass
@@ -245,8 +236,9 @@ class ScriptedExpert:
         """(T, 2) normalised ground-truth waypoints of the current frame."""
         return ground_truth_waypoints(self.env, self.num_waypoints)
 
-    def plan(self, observation: dict):
-        """An `ExecutionPlan` from the raw env observation (raises `PlanningError`)."""
+    def execution_plan(self, observation: dict):
+        """The planner's `ExecutionPlan` for the ground-truth waypoints of the raw env observation
+        (raises `PlanningError`)."""
         return self.planner.plan_episode(
             self.waypoints(),
             observation[ENV_DEPTH],
@@ -277,7 +269,7 @@ class ScriptedExpert:
         waypoints = self.waypoints()
         body, offset = self._attachment()
         try:
-            plan = self.plan(observation)
+            plan = self.execution_plan(observation)
         except PlanningError as err:
             return Rollout(seed, False, 0, instruction, waypoints, failure=str(err), info=info)
         actions = np.concatenate([plan.actions, np.repeat(plan.actions[-1:], settle_steps, axis=0)])
@@ -322,8 +314,6 @@ class ScriptedExpert:
 # observation (-> ``observation.oracle_waypoints``), read by the ``a0_oracle`` policy
 # (`lerobot_a0.modeling_oracle`), which sends them through the planner like A0 would.
 
-ORACLE_GYM_ID = "lerobot_a0/A0TabletopOracle-v0"
-
 
 class OracleWaypoints(gym.ObservationWrapper):
     """Adds ``oracle_waypoints`` (T, 2) float32: the ground-truth waypoints of the current frame."""
@@ -343,40 +333,8 @@ class OracleWaypoints(gym.ObservationWrapper):
 
 
 def make_oracle_env(num_waypoints: int = DEFAULT_NUM_WAYPOINTS, **env_kwargs) -> gym.Env:
+    """The gym entry point of ``lerobot_a0/A0TabletopOracle-v0``: an `A0TabletopEnv` of
+    ``env_kwargs`` wrapped in `OracleWaypoints`."""
     from lerobot_a0.sim.env import A0TabletopEnv
 
     return OracleWaypoints(A0TabletopEnv(**env_kwargs), num_waypoints)
-
-
-if ORACLE_GYM_ID not in gym.registry:
-    gym.register(
-        id=ORACLE_GYM_ID, entry_point="lerobot_a0.sim.experts:make_oracle_env", max_episode_steps=300
-    )
-
-
-@EnvConfig.register_subclass("a0_tabletop_oracle")
-@dataclass
-class A0TabletopOracleEnvConfig(A0TabletopEnvConfig):
-    """``a0_tabletop`` with the scripted expert's ground-truth waypoints as an extra observation
-    (``observation.oracle_waypoints``): ``lerobot-eval --env.type=a0_tabletop_oracle
-    --policy.type=a0_oracle`` measures the planner's success with perfect waypoints."""
-
-    num_waypoints: int = DEFAULT_NUM_WAYPOINTS
-
-    def __post_init__(self):
-        super().__post_init__()
-        waypoints_shape = (self.num_waypoints, 2)
-        self.features[ENV_ORACLE_WAYPOINTS] = PolicyFeature(type=FeatureType.ENV, shape=waypoints_shape)
-        self.features_map[ENV_ORACLE_WAYPOINTS] = ORACLE_WAYPOINTS
-
-    @property
-    def package_name(self) -> str:
-        return "lerobot_a0.sim.experts"
-
-    @property
-    def gym_id(self) -> str:
-        return ORACLE_GYM_ID
-
-    @property
-    def gym_kwargs(self) -> dict:
-        return {**super().gym_kwargs, "num_waypoints": self.num_waypoints}

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ...data.contract import record_original_image_size, waypoint_features
 from .._common import SkipTally, add_frame_arguments, add_track_arguments
-from ..registry import ConversionPlan, register_source
+from ..registry import Conversion, register_source
 from .droid import DROID_COTRACK, DROID_MOLMO_SAM2
 from .episodes import contract_episodes, first_frame_size
 from .hoi4d import HOI4D
@@ -79,7 +79,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_track_arguments(parser)
 
 
-def plan(args: argparse.Namespace) -> ConversionPlan:
+def prepare(args: argparse.Namespace) -> Conversion:
+    """The episodes to write (those of the chosen A0-Dataset subset) and their features."""
     subset = SUBSETS[args.subset]
     folder = args.subset_dir or args.root / subset.folder
     if not folder.is_dir():
@@ -122,7 +123,7 @@ def plan(args: argparse.Namespace) -> ConversionPlan:
     total = None
     if subset.label_files is not None:
         total = sum(1 for path in subset.label_files(folder) if ctx.split_filter(path))
-    return ConversionPlan(
+    return Conversion(
         features=features,
         episodes=contract_episodes(ctx, subset.read, frame_size),
         fps=args.fps or subset.fps,
@@ -135,5 +136,5 @@ register_source(
     "a0-dataset",
     "the authors' labelled A0-Dataset (droid-cotrack, droid_molmo_sam2, hoi4d, hoi4d_frame, maniskill)",
     add_arguments,
-    plan,
+    prepare,
 )

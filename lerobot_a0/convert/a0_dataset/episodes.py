@@ -6,8 +6,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from ...camera import pixels_to_uv
 from ...data.contract import DEFAULT_NUM_WAYPOINTS, TASK, WAYPOINTS, WAYPOINTS_MASK, image_key
-from ...data.waypoints import normalize_points
 from ...data.writer import Episode, EpisodeError
 from .._common import outside_unit_square
 from .._images import image_size, load_rgb, resize_image
@@ -37,7 +37,7 @@ def contract_episode(item: LabelledEpisode, ctx: SubsetContext, frame_size: tupl
         original_w, original_h = image_size(item.image_paths[0])
         labels = item.labels.astype(np.float32)
         if ctx.coordinates == "pixels":
-            labels = normalize_points(item.labels, original_w, original_h)
+            labels = pixels_to_uv(item.labels, original_w, original_h, dtype=np.float32)
         keep = ~outside_unit_square(labels)
         if not keep.any():
             raise EpisodeError(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from lerobot_a0.robots import RobotSpec
+from lerobot_a0.sim.config import TASK_NAMES
 
 from .base import LayoutError, TabletopTask, TaskOracle
 from .open_drawer import OpenDrawer
@@ -12,7 +13,10 @@ from .place_object import PlaceObject
 from .press_button import PressButton
 from .wipe_board import WipeBoard
 
-TASKS: dict[str, type[TabletopTask]] = {t.name: t for t in (PlaceObject, OpenDrawer, PressButton, WipeBoard)}
+# The names live in the light `sim.config` (read without importing MuJoCo); each has its class here.
+TASKS: dict[str, type[TabletopTask]] = dict(
+    zip(TASK_NAMES, (PlaceObject, OpenDrawer, PressButton, WipeBoard), strict=True)
+)
 
 # About 1 draw in 700 of open_drawer leaves no room for its distractors (the others: none in 5000
 # seeds), so 50 draws in a row never all fail in practice; a config that can never fit still ends.

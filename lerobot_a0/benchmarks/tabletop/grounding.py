@@ -16,8 +16,7 @@ import torch
 
 from lerobot_a0.camera import uv_to_pixels
 from lerobot_a0.data.contract import DEFAULT_NUM_WAYPOINTS, ENV_PIXELS
-
-from .scene import CAMERA_NAME
+from lerobot_a0.sim.config import CAMERA
 
 DEFAULT_TOLERANCE_PX = 2.0
 
@@ -30,7 +29,7 @@ def target_pixels(env) -> np.ndarray:
     renderer = mujoco.Renderer(env.model, height, width)
     try:
         renderer.enable_segmentation_rendering()
-        renderer.update_scene(env.data, camera=CAMERA_NAME)
+        renderer.update_scene(env.data, camera=CAMERA)
         segmentation = renderer.render()  # (H, W, 2): object id, object type
     finally:
         renderer.close()
@@ -83,8 +82,8 @@ def grounding_scenes(
     num_waypoints: int = DEFAULT_NUM_WAYPOINTS,
 ) -> list[GroundingScene]:
     """Render the first frame of each seed of ``task`` with its target mask and ground truth."""
-    from .env import A0TabletopEnv
-    from .experts import ground_truth_waypoints
+    from lerobot_a0.sim.env import A0TabletopEnv
+    from lerobot_a0.sim.experts import ground_truth_waypoints
 
     env = A0TabletopEnv(
         task=task,
@@ -102,7 +101,7 @@ def grounding_scenes(
                     task,
                     int(seed),
                     env.task_description,
-                    observation[ENV_PIXELS][CAMERA_NAME],
+                    observation[ENV_PIXELS][CAMERA],
                     target_pixels(env),
                     ground_truth_waypoints(env, num_waypoints),
                 )

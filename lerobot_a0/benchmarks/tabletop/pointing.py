@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from lerobot_a0.camera import inside_image
+from lerobot_a0.camera import inside_image, pixels_to_uv
 from lerobot_a0.data.contract import (
     CAMERA_EXTRINSICS,
     CAMERA_INTRINSICS,
@@ -49,11 +49,12 @@ from lerobot_a0.data.contract import (
     waypoint_features,
 )
 from lerobot_a0.data.frames import shrink_frame, stored_frame_size
+from lerobot_a0.data.repair import DatasetRepairError
 from lerobot_a0.data.writer import Episode, WaypointDatasetWriter
 from lerobot_a0.robots import available_robots
+from lerobot_a0.sim.config import CAMERA
 from lerobot_a0.sim.env import A0TabletopEnv
-from lerobot_a0.sim.experts import ScriptedExpert, ground_truth_world_waypoints, normalize_pixels
-from lerobot_a0.sim.scene import CAMERA_NAME as CAMERA
+from lerobot_a0.sim.experts import ScriptedExpert, ground_truth_world_waypoints
 from lerobot_a0.sim.tasks import available_tasks, resolve_tasks
 
 logger = logging.getLogger(__name__)
@@ -95,7 +96,7 @@ def scene_label(
         raise ValueError(
             f"the contact point {pixels[0].round(1).tolist()} is outside the {width}x{height} image"
         )
-    waypoints = normalize_pixels(pixels, width, height)
+    waypoints = pixels_to_uv(pixels, width, height, clip=True, dtype=np.float32)
     if labels == "contact":
         mask = np.zeros(num_waypoints, dtype=np.float32)
         mask[0] = 1.0
@@ -331,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
             resume=args.resume,
             progress=not args.no_progress,
         )
-    except FileExistsError as err:
+    except (FileExistsError, DatasetRepairError) as err:  # a folder that cannot be resumed
         print(f"lerobot-a0-pointing: {err}", file=sys.stderr)
         return 1
     print(f"{args.output}: {summary} ({time.perf_counter() - start:.0f} s)")

@@ -2,7 +2,7 @@
 
 `SO101BusDouble` is LeRobot's ``FeetechMotorsBus`` with only the wire replaced: its register reads
 and writes (``_read``, ``_write``, ``_sync_read``, ``_sync_write``) go to a register file per
-motor instead of a serial port, so LeRobot's calibration, sign encoding and normalisation run
+motor instead of a serial port, so LeRobot's calibration, sign encoding and normalization run
 unchanged. The registers are backed by `SO101ArmDouble`, the physical arm: joint angles in the
 URDF's convention, each STS3215 encoder mounted at an arbitrary tick (as a horn is), with
 ``Present_Position = encoder - Homing_Offset`` (Feetech) and a ``Goal_Position`` that moves the
@@ -23,11 +23,10 @@ from lerobot.motors import MotorCalibration
 from lerobot.motors.feetech import FeetechMotorsBus
 from lerobot.motors.motors_bus import MotorsBusBase, get_address
 
+from lerobot_a0.hardware.so101 import ARM_MOTORS, GRIPPER_MOTOR, MOTORS, TICKS_PER_TURN
 from lerobot_a0.robots import get_robot_spec
 from lerobot_a0.robots.kinematics import forward_kinematics, translate
 from lerobot_a0.robots.so101 import SO101_JAW_LIMITS, SO101_TCP_OFFSET, so101_description
-
-from .so101 import ARM_MOTORS, GRIPPER_MOTOR, MOTORS, TICKS_PER_TURN
 
 # Encoder reading of each motor at the URDF's zero pose (jaw: at 0 rad): arbitrary, as assembled.
 DEFAULT_ENCODER_AT_ZERO = {

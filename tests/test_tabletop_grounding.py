@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lerobot_a0.sim.grounding import (
+from lerobot_a0.benchmarks.tabletop.grounding import (
     GroundingScene,
     contact_hits,
     distance_to_mask,
@@ -74,8 +74,8 @@ def test_ground_truth_contact_lies_on_the_named_object_and_not_on_others(task):
 def test_pointing_set_labels_land_on_the_named_object(tmp_path, labels):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    from lerobot_a0.benchmarks.tabletop.pointing import write_pointing_dataset
     from lerobot_a0.sim.env import A0TabletopEnv
-    from lerobot_a0.sim.pointing import write_pointing_dataset
 
     seeds = range(5000, 5002)
     summary = write_pointing_dataset(
@@ -112,7 +112,7 @@ def test_pointing_set_labels_land_on_the_named_object(tmp_path, labels):
 
 
 def test_pointing_set_refuses_an_existing_folder(tmp_path):
-    from lerobot_a0.sim.pointing import main
+    from lerobot_a0.benchmarks.tabletop.pointing import main
 
     (tmp_path / "out").mkdir()
     assert (
@@ -122,9 +122,9 @@ def test_pointing_set_refuses_an_existing_folder(tmp_path):
 
 
 def test_a_replan_scene_is_a_partly_wiped_board_labelled_over_the_remaining_marks():
+    from lerobot_a0.benchmarks.tabletop.pointing import REPLAN_SEED_OFFSET, replan_scene
     from lerobot_a0.sim import experts
     from lerobot_a0.sim.env import A0TabletopEnv
-    from lerobot_a0.sim.pointing import REPLAN_SEED_OFFSET, replan_scene
 
     env = A0TabletopEnv(task="wipe_board", obs_mode="rgbd")
     try:
@@ -149,7 +149,7 @@ def test_a_replan_scene_is_a_partly_wiped_board_labelled_over_the_remaining_mark
 
 
 def test_replan_scenes_are_written_after_the_still_scenes_and_need_stroke_labels(tmp_path):
-    from lerobot_a0.sim.pointing import write_pointing_dataset
+    from lerobot_a0.benchmarks.tabletop.pointing import write_pointing_dataset
 
     summary = write_pointing_dataset(
         tmp_path / "pointing",

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from lerobot_a0.model.geometry import Letterbox
+from lerobot_a0.letterbox import Letterbox
 
 
 @pytest.mark.parametrize("height, width", [(48, 64), (64, 48), (64, 64), (180, 320), (37, 91)])

@@ -1,6 +1,6 @@
 """One picture per task: the scene as the policy sees it, optionally annotated.
 
-    python -m lerobot_a0.sim.render_tasks --output pictures/ --robot panda --seed 0 --oracle
+    python -m lerobot_a0.benchmarks.tabletop.task_pictures --output pictures/ --robot panda --seed 0 --oracle
 
 ``--oracle`` draws the raw ground truth of `A0TabletopEnv.task_oracle` (contact point as a ring,
 object path as a polyline) using `A0TabletopEnv.project_points`; other annotators (e.g. the
@@ -17,10 +17,10 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from lerobot_a0.data.contract import ENV_PIXELS
-
-from .env import A0TabletopEnv
-from .scene import CAMERA_NAME
-from .tasks import available_tasks
+from lerobot_a0.sim.config import CAMERA
+from lerobot_a0.sim.env import A0TabletopEnv
+from lerobot_a0.sim.tasks import available_tasks
+from lerobot_a0.visualization import draw_waypoints
 
 Annotator = Callable[[A0TabletopEnv, Image.Image], Image.Image]
 
@@ -32,15 +32,16 @@ def draw_oracle(env: A0TabletopEnv, image: Image.Image) -> Image.Image:
     path = env.project_points(oracle.object_path) * scale
     contact = env.project_points(oracle.contact_point[None])[0] * scale
     draw = ImageDraw.Draw(image)
-    draw.line([tuple(p) for p in path], fill=(255, 230, 0), width=max(1, int(scale[0])))
-    for p in path[1:]:
-        r = 1.5 * scale[0]
-        draw.ellipse([p[0] - r, p[1] - r, p[0] + r, p[1] + r], fill=(255, 230, 0))
+    dot = 1.5 * scale[0]  # the path starts at the contact point: its dot sits inside the ring
+    line_width = max(1, int(scale[0]))
+    draw_waypoints(
+        draw, path, (255, 230, 0), line_width=line_width, contact_radius=dot, radius=dot, outline=None
+    )
     r = 4 * scale[0]
     draw.ellipse(
         [contact[0] - r, contact[1] - r, contact[0] + r, contact[1] + r],
         outline=(255, 0, 60),
-        width=max(1, int(scale[0])),
+        width=line_width,
     )
     return image
 
@@ -64,7 +65,7 @@ def render_task_pictures(
         )
         try:
             obs, _ = env.reset(seed=seed)
-            image = Image.fromarray(obs[ENV_PIXELS][CAMERA_NAME])
+            image = Image.fromarray(obs[ENV_PIXELS][CAMERA])
             if annotate is not None:
                 image = annotate(env, image)
             path = output / f"{task}.png"

@@ -48,7 +48,10 @@ from lerobot_a0.data.contract import (
     record_original_image_size,
     waypoint_features,
 )
+from lerobot_a0.data.repair import DatasetRepairError
+from lerobot_a0.data.writer import quiet_episode_progress
 from lerobot_a0.sim.config import CAMERA
+from lerobot_a0.sim.experts import ScriptedExpert
 
 logger = logging.getLogger(__name__)
 
@@ -77,11 +80,9 @@ def frame_labels(
         ahead = [points[t]] + [points[s] for s in after if s > t]
         ahead = (ahead + [ahead[-1]] * num_waypoints)[:num_waypoints]
         pixels = project(np.array(ahead))
-        inside = inside_image(pixels, width, height)
-        uv = np.clip(pixels_to_uv(pixels, width, height), 0.0, 1.0)
-        mask = inside.astype(np.float32)
+        mask = inside_image(pixels, width, height).astype(np.float32)
         mask[0] = 1.0  # the contact point is always supervised (clipped if it left the image)
-        labels.append(uv.astype(np.float32))
+        labels.append(pixels_to_uv(pixels, width, height, clip=True, dtype=np.float32))
         masks.append(mask)
     return np.array(labels), np.array(masks)
 
@@ -173,7 +174,6 @@ def record(
 
     from lerobot_a0.data.writer import Episode, WaypointDatasetWriter
     from lerobot_a0.sim.env import A0TabletopEnv
-    from lerobot_a0.sim.experts import ScriptedExpert
 
     features = dataset_features(robot, image_size, num_waypoints, use_videos, frame_size, history_stride)
     repo_id = repo_id or f"lerobot_a0/a0_tabletop_{robot}"
@@ -282,12 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     args = _parse_args(argv)
-    try:  # LeRobot's per-episode parquet conversion prints a progress bar of its own for every episode
-        import datasets
-
-        datasets.disable_progress_bars()
-    except ImportError:
-        pass
+    quiet_episode_progress()
     start = time.perf_counter()
     try:
         reports = record(
@@ -306,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
             resume=args.resume,
             progress=not args.no_progress,
         )
-    except FileExistsError as err:
+    except (FileExistsError, DatasetRepairError) as err:  # a folder that cannot be resumed
         print(f"lerobot-a0-record: {err}", file=sys.stderr)
         return 1
     print(f"\n{args.output}: {args.robot}, {time.perf_counter() - start:.0f} s")

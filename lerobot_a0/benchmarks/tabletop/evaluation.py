@@ -1,0 +1,98 @@
+"""Measuring a column: ``lerobot-eval`` of one (column, robot, task) cell on held-out seeds, and A0's
+first-frame grounding; `observation_batch` gives a policy an env observation in process as
+``lerobot-eval`` does."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+
+from lerobot_a0.benchmarks.commands import executable, run_command
+from lerobot_a0.benchmarks.tabletop.settings import A0_COLUMNS, Settings
+
+
+def evaluate_cell(settings: Settings, column: str, robot: str, task: str, checkpoint: str | None) -> dict:
+    """``lerobot-eval`` of one (column, robot, task) cell on seeds eval_seed...; per-episode results."""
+    output = settings.work_dir / "eval" / column / robot / task
+    if output.exists():
+        shutil.rmtree(output)
+    common = [
+        f"--env.task={task}",
+        f"--env.robot={robot}",
+        f"--env.episode_length={settings.episode_length}",
+        f"--eval.n_episodes={settings.episodes_of(column)}",
+        "--eval.batch_size=1",
+        "--eval.use_async_envs=false",
+        "--policy.device=cpu",
+        f"--seed={settings.eval_seed}",
+        f"--output_dir={output}",
+    ]
+    planner = [f'--policy.planner_kwargs={{"robot": "{robot}", "on_failure": "hold"}}']
+    if column == "oracle":
+        arguments = [
+            "--env.type=a0_tabletop_oracle",
+            "--policy.type=a0_oracle",
+            "--policy.push_to_hub=false",
+            *planner,
+        ]
+    elif column in A0_COLUMNS:
+        arguments = [
+            "--env.type=a0_tabletop",
+            f"--policy.path={checkpoint}",
+            "--policy.planner=action_execution",
+            *planner,
+        ]
+    else:  # LeRobot baselines see the frames at their training size
+        arguments = [
+            "--env.type=a0_tabletop",
+            f"--env.pixels_size={settings.frame_size}",
+            f"--policy.path={checkpoint}",
+        ]
+    run_command(
+        [executable("lerobot-eval"), *arguments, *common], settings.log(f"eval_{column}_{robot}_{task}")
+    )
+    info = json.loads((output / "eval_info.json").read_text())
+    # One task, batch size 1: episode i ran on seed eval_seed + i.
+    outcomes = info["per_task"][0]["metrics"]["successes"]
+    successes = {str(settings.eval_seed + i): bool(s) for i, s in enumerate(outcomes)}
+    return {
+        "success_rate": float(np.mean(outcomes)),
+        "successes": successes,
+        "seconds_per_episode": round(info["overall"]["eval_ep_s"], 2),
+    }
+
+
+def measure_grounding(settings: Settings, checkpoint: str) -> dict:
+    """First-frame grounding of an A0 checkpoint: ``grounding_scenes`` held-out scenes per task."""
+    from lerobot_a0.benchmarks.tabletop.grounding import (
+        grounding_report,
+        grounding_scenes,
+        predict_first_waypoints,
+    )
+    from lerobot_a0.checkpoints import load_checkpoint
+
+    policy, _ = load_checkpoint(checkpoint)
+    start = settings.eval_seed
+    scenes = [
+        s
+        for task in settings.tasks
+        for s in grounding_scenes(task, range(start, start + settings.grounding_scenes))
+    ]
+    return grounding_report(scenes, predict_first_waypoints(policy, scenes))
+
+
+def observation_batch(observation: dict, task_description: str) -> dict:
+    """An env observation as a policy's batch of one, as ``lerobot-eval`` gives it from a vector env."""
+    from lerobot.envs.utils import preprocess_observation
+
+    batch = preprocess_observation(_batch_of_one(observation))
+    batch["task"] = [task_description]
+    return batch
+
+
+def _batch_of_one(observation: dict) -> dict:
+    return {
+        k: _batch_of_one(v) if isinstance(v, dict) else np.asarray(v)[None] for k, v in observation.items()
+    }
