@@ -1,7 +1,10 @@
 """The a0_franka robot type through franky-control against franky-sim (a MuJoCo FR3 that speaks the
 libfranka protocol), served on 127.0.0.1 inside the test: connection, limits, a full deployment
-whose measured end pose must match the plan, and a lost connection."""
+whose measured end pose must match the plan, and a lost connection. franky's client runs in a child
+process with a hard limit (tests/isolated.py): its C++ calls can block while holding the GIL."""
 
+import os
+import signal
 import subprocess
 import sys
 import threading
@@ -23,10 +26,12 @@ from lerobot_a0.deploy.waypoints import GivenWaypoints  # noqa: E402
 from lerobot_a0.fixtures.rgbd_camera import pick_and_place_scene, scene_camera, write_calibration  # noqa: E402
 from lerobot_a0.hardware.franka import FrankaError, FrankaFranky, FrankaFrankyConfig  # noqa: E402
 from lerobot_a0.planner.execution import ActionExecutionPlanner  # noqa: E402
+from isolated import run_isolated  # noqa: E402
 
 HOST = "127.0.0.1"
 SERVER_START_TIMEOUT_S = 60
-pytestmark = pytest.mark.timeout(180)
+CLIENT_TIMEOUT_S = 150
+pytestmark = pytest.mark.timeout(240)
 
 
 @pytest.fixture
@@ -63,7 +68,7 @@ def sim_server():
     try:
         if not ready.wait(SERVER_START_TIMEOUT_S):
             pytest.fail(f"franky-sim did not start in {SERVER_START_TIMEOUT_S} s: {''.join(lines)[-2000:]}")
-        yield stop
+        yield server
     finally:
         stop()
 
@@ -82,6 +87,10 @@ def _action(robot, q, close=0.0):
 
 @pytest.mark.slow
 def test_connect_observe_move_and_refuse_fr3_limits(tmp_path, sim_server):
+    run_isolated(_connect_observe_move_and_refuse, tmp_path, timeout_s=CLIENT_TIMEOUT_S)
+
+
+def _connect_observe_move_and_refuse(tmp_path):
     robot = _robot(tmp_path)
     robot.connect()
     try:
@@ -108,6 +117,10 @@ def test_connect_observe_move_and_refuse_fr3_limits(tmp_path, sim_server):
 
 @pytest.mark.slow
 def test_deployment_on_the_simulated_arm_ends_at_the_planned_pose(tmp_path, sim_server):
+    run_isolated(_deploy_and_compare_the_end_pose, tmp_path, timeout_s=CLIENT_TIMEOUT_S)
+
+
+def _deploy_and_compare_the_end_pose(tmp_path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     view, waypoints = pick_and_place_scene(size=160)
@@ -158,12 +171,16 @@ def test_deployment_on_the_simulated_arm_ends_at_the_planned_pose(tmp_path, sim_
 
 
 def test_a_lost_connection_is_a_clear_error(tmp_path, sim_server):
+    run_isolated(_lose_the_connection, tmp_path, sim_server.pid, timeout_s=CLIENT_TIMEOUT_S)
+
+
+def _lose_the_connection(tmp_path, server_pid):
     robot = _robot(tmp_path)
     robot.connect()
     start = np.array([robot.get_observation()[f"{j}.pos"] for j in robot.joint_names])
     robot.send_action(_action(robot, start + 0.05))  # lost mid-motion, as when a cable is pulled
     time.sleep(0.2)
-    sim_server()  # the arm's controller goes away
+    os.kill(server_pid, signal.SIGTERM)  # the arm's controller goes away
     with pytest.raises(FrankaError, match="lost the connection to the Franka arm at 127.0.0.1"):
         for _ in range(40):  # libfranka notices within its 1 s receive timeout
             robot.send_action(_action(robot, start))
@@ -173,6 +190,10 @@ def test_a_lost_connection_is_a_clear_error(tmp_path, sim_server):
 
 
 def test_connecting_to_nothing_names_the_address(tmp_path):
+    run_isolated(_connect_to_nothing, tmp_path, timeout_s=CLIENT_TIMEOUT_S)
+
+
+def _connect_to_nothing(tmp_path):
     robot = _robot(tmp_path, robot_ip="127.0.0.9")  # no server there
     with pytest.raises(FrankaError, match="cannot connect to the Franka arm at 127.0.0.9"):
         robot.connect()
