@@ -18,6 +18,8 @@ franky_sim = pytest.importorskip(
     "franky_sim", reason="franky-sim is not installed (pip install -e '.[franka]')"
 )
 
+from isolated import run_isolated  # noqa: E402
+
 from lerobot_a0.deploy import Deployment  # noqa: E402
 from lerobot_a0.deploy.loop import DeploySettings  # noqa: E402
 from lerobot_a0.deploy.observation import load_camera_model  # noqa: E402
@@ -26,7 +28,6 @@ from lerobot_a0.deploy.waypoints import GivenWaypoints  # noqa: E402
 from lerobot_a0.fixtures.rgbd_camera import pick_and_place_scene, scene_camera, write_calibration  # noqa: E402
 from lerobot_a0.hardware.franka import FrankaError, FrankaFranky, FrankaFrankyConfig  # noqa: E402
 from lerobot_a0.planner.execution import ActionExecutionPlanner  # noqa: E402
-from isolated import run_isolated  # noqa: E402
 
 HOST = "127.0.0.1"
 SERVER_START_TIMEOUT_S = 60
