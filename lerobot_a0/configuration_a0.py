@@ -3,8 +3,8 @@
 A0 learns no actions: it predicts T 2-D waypoints (the contact point, then the post-contact
 trajectory) in normalised (u, v) of the camera image, from the current and a previous frame and the
 instruction. Actions come from a planner (``planner`` / ``planner_kwargs``) that `A0Policy` calls.
-Presets: `A0_PRESETS`, written to ``configs/a0_1b.json``, ``configs/a0_170m.json`` and
-``configs/a0_tiny.json`` by ``python configs/regenerate.py``.
+Presets: `A0_PRESETS`, written to ``configs/a0_1b.json``, ``configs/a0_170m.json``,
+``configs/a0_tiny.json`` and ``configs/a0_metaworld.json`` by ``python configs/regenerate.py``.
 """
 
 from __future__ import annotations
@@ -93,6 +93,11 @@ A0_PRESETS: dict[str, dict[str, dict]] = {
         },
         "training": {"batch_size": 64, "steps": 1500, "num_workers": 0, "log_freq": 100, "save_freq": 1500},
     },
+}
+# Meta-World's objects are small in its corner2 view (a puck ~6 px at 64): a0_tiny at 96 px.
+A0_PRESETS["a0_metaworld"] = {
+    "policy": {**A0_PRESETS["a0_tiny"]["policy"], "image_size": 96},
+    "training": {**A0_PRESETS["a0_tiny"]["training"], "steps": 2000, "save_freq": 2000},
 }
 
 

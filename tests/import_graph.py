@@ -59,6 +59,7 @@ LAYERS = (
         ),
     ),
     Layer("sim", "sim<br/>a0_tabletop env, tasks, experts", ("lerobot_a0.sim",)),
+    Layer("metaworld", "metaworld<br/>a0_metaworld env, expert labels", ("lerobot_a0.metaworld",)),
     Layer(
         "oracle",
         "policy a0_oracle<br/>configuration_oracle, modeling_oracle,<br/>processor_oracle",
@@ -68,7 +69,7 @@ LAYERS = (
     Layer("importing", "importing<br/>official checkpoints", ("lerobot_a0.importing",)),
     Layer("hardware", "hardware<br/>a0_franka, a0_so101 drivers", ("lerobot_a0.hardware",)),
     Layer("deploy", "deploy<br/>lerobot-a0-deploy", ("lerobot_a0.deploy",)),
-    Layer("benchmarks", "benchmarks<br/>closed loop, its datasets", ("lerobot_a0.benchmarks",)),
+    Layer("benchmarks", "benchmarks<br/>closed loop, Meta-World, their datasets", ("lerobot_a0.benchmarks",)),
     Layer(
         "tools",
         "evaluate, quickstart<br/>command-line tools",

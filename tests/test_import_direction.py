@@ -43,10 +43,18 @@ FORBIDDEN = {
     ),
     # The policy's settings, read by the network it configures: never the other way round.
     "lerobot_a0.configuration_a0": ("lerobot_a0.model", "lerobot_a0.modeling_a0"),
-    "lerobot_a0.planner": ("lerobot_a0.sim", BENCHMARKS),
-    "lerobot_a0.model": ("lerobot_a0.planner", "lerobot_a0.sim", "lerobot_a0.convert", BENCHMARKS),
+    "lerobot_a0.planner": ("lerobot_a0.sim", "lerobot_a0.metaworld", BENCHMARKS),
+    "lerobot_a0.model": (
+        "lerobot_a0.planner",
+        "lerobot_a0.sim",
+        "lerobot_a0.metaworld",
+        "lerobot_a0.convert",
+        BENCHMARKS,
+    ),
     # The simulator (env, scene, tasks, experts): the benchmarks are built on it.
-    "lerobot_a0.sim": (BENCHMARKS,),
+    "lerobot_a0.sim": ("lerobot_a0.metaworld", BENCHMARKS),
+    # LeRobot's Meta-World env as A0 reads it: the simulator's renderer and labels, not the network.
+    "lerobot_a0.metaworld": ("lerobot_a0.model", "lerobot_a0.modeling_a0", "lerobot_a0.convert", BENCHMARKS),
     # Dataset converters: the data contract and the frame geometry, not the network.
     "lerobot_a0.convert": ("lerobot_a0.model", BENCHMARKS),
     # Read by real-robot drivers: only the camera maths and robot descriptions below it.

@@ -39,6 +39,7 @@ def test_paper_presets_use_the_papers_encoders_and_diffusion():
 
 def test_unknown_preset_lists_the_known_ones():
     with pytest.raises(
-        ValueError, match=r"Unknown A0 preset 'a0_7b'; available: \['a0_170m', 'a0_1b', 'a0_tiny'\]"
+        ValueError,
+        match=r"Unknown A0 preset 'a0_7b'; available: \['a0_170m', 'a0_1b', 'a0_metaworld', 'a0_tiny'\]",
     ):
         A0Config.from_preset("a0_7b")

@@ -18,7 +18,10 @@ import torch
 
 _PLANNERS: dict[str, type[Planner]] = {}
 # Planners whose module needs heavy imports (MuJoCo, mink): imported on first use only.
-_LAZY_PLANNERS = {"action_execution": "lerobot_a0.planner.execution"}
+_LAZY_PLANNERS = {
+    "action_execution": "lerobot_a0.planner.execution",
+    "mocap_gripper": "lerobot_a0.planner.mocap",
+}
 
 
 class Planner(ABC):

@@ -1,0 +1,1 @@
+"""Meta-World MT50 through LeRobot's env: labelled scenes (`scenes`) and the benchmark run (`run`)."""

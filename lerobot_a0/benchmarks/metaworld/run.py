@@ -1,0 +1,273 @@
+"""`lerobot-a0-metaworld`: A0 on Meta-World MT50 through LeRobot's env, trained without robot actions.
+
+Stages (resumable: ``<work-dir>/state.json`` keeps each finished one; a killed training resumes
+from its last checkpoint and the scene writer from its last complete scene):
+
+1. ``scenes``: ``--scenes`` labelled still scenes per task (`scenes`, seeds from ``--scene-seed``);
+2. ``train_a0``: ``lerobot-train --policy.type=a0`` on them (``--preset``, ``--steps``);
+3. ``eval_<column>``: one ``lerobot-eval`` over every task for each column, the same seeds
+   (``--eval-seed`` ..., never a scene's): ``oracle`` (the expert's waypoints through the
+   ``mocap_gripper`` planner: the ceiling of the representation) and ``a0`` (the checkpoint's own
+   waypoints through the same planner).
+
+Writes ``--results`` (JSON: per-task rates per column, the groups' means, the published MT50 rows,
+the episodes and the training time) and its markdown table beside it.
+
+    lerobot-a0-metaworld --work-dir outputs/metaworld --tasks mt50 --scenes 40 --episodes 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import shutil
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_a0.benchmarks.commands import executable, run_command
+from lerobot_a0.benchmarks.report import percent, write_results
+from lerobot_a0.benchmarks.stages import Stage, StageState, run_stages
+from lerobot_a0.benchmarks.training import train
+from lerobot_a0.metaworld.tasks import GROUPS, MT50, resolve_tasks
+
+logger = logging.getLogger(__name__)
+
+CONFIGS = Path(__file__).resolve().parents[3] / "configs"
+COLUMNS = ("oracle", "a0")
+# SmolVLA paper (arXiv 2506.01844), Table 2: MT50 success (%), trained on demonstrations with actions.
+PUBLISHED = {
+    "Diffusion Policy": {"easy": 23.1, "medium": 10.7, "hard": 1.9, "very_hard": 6.1, "mt50": 10.5},
+    "pi0 (3.5B)": {"easy": 71.8, "medium": 48.2, "hard": 41.7, "very_hard": 30.0, "mt50": 47.9},
+    "SmolVLA (0.45B)": {"easy": 82.5, "medium": 41.8, "hard": 45.0, "very_hard": 60.0, "mt50": 57.3},
+    "SmolVLA (2.25B)": {"easy": 87.1, "medium": 51.8, "hard": 70.0, "very_hard": 64.0, "mt50": 68.2},
+}
+
+
+@dataclass(frozen=True)
+class Settings:
+    work_dir: Path
+    tasks: str = MT50
+    scenes: int = 40
+    scene_seed: int = 100_000
+    episodes: int = 10
+    eval_seed: int = 5_000
+    preset: str = "a0_metaworld"
+    steps: int = 2000
+    batch_size: int = 64
+    observation_size: int = 224
+    columns: tuple[str, ...] = COLUMNS
+
+    def log(self, name: str) -> Path:
+        return self.work_dir / "logs" / f"{name}.log"
+
+    def task_names(self) -> list[str]:
+        return [task for _, task in resolve_tasks(self.tasks)]
+
+
+# ------------------------------------------------------------------------------------------ stages
+def write_scenes_stage(settings: Settings) -> dict:
+    from lerobot_a0.benchmarks.metaworld.scenes import write_scenes
+
+    summary = write_scenes(
+        settings.work_dir / "scenes",
+        settings.task_names(),
+        settings.scenes,
+        seed_start=settings.scene_seed,
+        observation_size=settings.observation_size,
+        resume=True,
+    )
+    if summary.failed:
+        raise RuntimeError(f"Some scenes could not be labelled:\n{summary}")
+    return {
+        "dataset": str(settings.work_dir / "scenes"),
+        "scenes": settings.scenes * len(settings.task_names()),
+    }
+
+
+def train_a0_stage(settings: Settings, scenes: dict) -> dict:
+    return train(
+        settings.work_dir / "train" / "a0",
+        Path(scenes["dataset"]),
+        [
+            f"--config_path={CONFIGS / f'{settings.preset}.json'}",
+            "--policy.previous_frame_source=stored",
+            "--policy.planner=mocap_gripper",
+        ],
+        settings.steps,
+        batch_size=settings.batch_size,
+        save_freq=settings.steps,
+        log=settings.log("train_a0"),
+    )
+
+
+def evaluate_column(settings: Settings, column: str, checkpoint: str | None) -> dict:
+    """One ``lerobot-eval`` of ``column`` over every task; per-task success per seed."""
+    output = settings.work_dir / "eval" / column
+    if output.exists():
+        shutil.rmtree(output)
+    policy = (
+        ["--env.type=a0_metaworld_oracle", "--policy.type=a0_oracle", "--policy.push_to_hub=false"]
+        if column == "oracle"
+        else ["--env.type=a0_metaworld", f"--policy.path={checkpoint}"]
+    )
+    run_command(
+        [
+            executable("lerobot-eval"),
+            *policy,
+            "--policy.planner=mocap_gripper",
+            f"--env.task={settings.tasks}",
+            f"--env.observation_size={settings.observation_size}",
+            f"--eval.n_episodes={settings.episodes}",
+            "--eval.batch_size=1",
+            "--eval.use_async_envs=false",
+            "--policy.device=cpu",
+            f"--seed={settings.eval_seed}",
+            f"--output_dir={output}",
+        ],
+        settings.log(f"eval_{column}"),
+    )
+    return per_task_successes(json.loads((output / "eval_info.json").read_text()), settings)
+
+
+def per_task_successes(info: dict, settings: Settings) -> dict[str, dict[str, bool]]:
+    """lerobot-eval's ``per_task`` entries ({task_group, task_id}) by task name, episode i on seed
+    ``eval_seed + i`` (batch size 1)."""
+    names: dict[tuple[str, int], str] = {}
+    for group, task in resolve_tasks(settings.tasks):
+        names[(group, sum(1 for key in names if key[0] == group))] = task
+    return {
+        names[(entry["task_group"], entry["task_id"])]: {
+            str(settings.eval_seed + i): bool(s) for i, s in enumerate(entry["metrics"]["successes"])
+        }
+        for entry in info["per_task"]
+    }
+
+
+# ------------------------------------------------------------------------------------------ results
+def group_rates(rates: dict[str, float], settings: Settings) -> dict[str, float | None]:
+    """Each group's mean over its tasks that were run, and MT50's over all of them."""
+    by_group: dict[str, list[float]] = {group: [] for group in GROUPS}
+    for group, task in resolve_tasks(settings.tasks):
+        if task in rates:
+            by_group[group].append(rates[task])
+    means = {group: float(np.mean(v)) if v else None for group, v in by_group.items()}
+    means[MT50] = float(np.mean(list(rates.values()))) if rates else None
+    return means
+
+
+def build_results(settings: Settings, results: dict) -> dict:
+    columns = {
+        column: {
+            task: float(np.mean(list(seeds.values()))) for task, seeds in results[f"eval_{column}"].items()
+        }
+        for column in settings.columns
+    }
+    training = results.get("train_a0") or {}
+    return {
+        "columns": columns,
+        "groups": {column: group_rates(rates, settings) for column, rates in columns.items()},
+        "episodes": {column: results[f"eval_{column}"] for column in settings.columns},
+        "published": {name: {g: v / 100 for g, v in row.items()} for name, row in PUBLISHED.items()},
+        "episodes_per_task": settings.episodes,
+        "eval_seeds": [settings.eval_seed, settings.eval_seed + settings.episodes - 1],
+        "train_budget_s": {"a0": training.get("seconds")} if training else {},
+        "loss_curve": {"a0": training.get("loss_curve")} if training else {},
+        "settings": {
+            "tasks": settings.tasks,
+            "scenes_per_task": settings.scenes,
+            "scene_seeds": [settings.scene_seed, settings.scene_seed + settings.scenes - 1],
+            "preset": settings.preset,
+            "steps": settings.steps,
+            "batch_size": settings.batch_size,
+            "observation_size": settings.observation_size,
+            "columns": list(settings.columns),
+        },
+    }
+
+
+def results_table(results: dict) -> str:
+    columns = list(results["columns"])
+    lines = [
+        "| group | " + " | ".join(columns) + " | " + " | ".join(results["published"]) + " |",
+        "|---|" + "---|" * (len(columns) + len(results["published"])),
+    ]
+    for group in (*GROUPS, MT50):
+        ours = [percent(results["groups"][c][group]) for c in columns]
+        published = [f"{row[group]:.1%} (published)" for row in results["published"].values()]
+        lines.append(f"| {group} | " + " | ".join(ours + published) + " |")
+    lines += ["", "| task | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
+    for task in results["columns"][columns[0]]:
+        lines.append(
+            f"| {task} | " + " | ".join(percent(results["columns"][c].get(task)) for c in columns) + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def run(settings: Settings, results_path: Path) -> dict:
+    state = StageState(settings.work_dir / "state.json", label="metaworld")
+    stages = []
+    if "a0" in settings.columns:
+        stages += [
+            Stage("scenes", lambda _: write_scenes_stage(settings)),
+            Stage("train_a0", lambda done: train_a0_stage(settings, done["scenes"])),
+        ]
+    for column in settings.columns:
+        stages.append(
+            Stage(
+                f"eval_{column}",
+                lambda done, column=column: evaluate_column(
+                    settings, column, (done.get("train_a0") or {}).get("checkpoint")
+                ),
+            )
+        )
+    results = build_results(settings, run_stages(stages, state, "Meta-World"))
+    write_results(results, results_path, results_table(results))
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="lerobot-a0-metaworld", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--work-dir", type=Path, required=True)
+    parser.add_argument("--results", type=Path, default=Path("benchmarks/results/metaworld.json"))
+    parser.add_argument("--tasks", default=MT50, help="a task, a group, mt50, or a comma-separated list")
+    parser.add_argument("--columns", nargs="+", choices=COLUMNS, default=list(COLUMNS))
+    parser.add_argument("--scenes", type=int, default=40, help="labelled scenes per task")
+    parser.add_argument("--scene-seed", type=int, default=100_000)
+    parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes per task")
+    parser.add_argument("--eval-seed", type=int, default=5_000)
+    parser.add_argument("--preset", default="a0_metaworld", help="a config in configs/")
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--batch-size", type=int, default=64)
+    parser.add_argument("--observation-size", type=int, default=224)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    try:
+        resolve_tasks(args.tasks)
+    except ValueError as err:
+        parser.error(str(err))
+    if args.scene_seed <= args.eval_seed + args.episodes and args.scene_seed + args.scenes > args.eval_seed:
+        parser.error("--scene-seed overlaps the evaluation seeds: the scenes must not be evaluated on.")
+    settings = Settings(
+        work_dir=args.work_dir,
+        tasks=args.tasks,
+        scenes=args.scenes,
+        scene_seed=args.scene_seed,
+        episodes=args.episodes,
+        eval_seed=args.eval_seed,
+        preset=args.preset,
+        steps=args.steps,
+        batch_size=args.batch_size,
+        observation_size=args.observation_size,
+        columns=tuple(args.columns),
+    )
+    results = run(settings, args.results)
+    print(results_table(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

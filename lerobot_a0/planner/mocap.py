@@ -1,0 +1,263 @@
+"""Action execution for a position-controlled gripper with a fixed top-down hand (Meta-World's Sawyer).
+
+The same first steps as `execution` (lift the contact with depth, give each post-contact waypoint
+a height on its camera ray), then no IK: the hand is a mocap body that each action moves by
+``action_scale`` (1 cm) per unit on each axis. The planner integrates its own actions, so it knows
+where the mocap is without observing it, and drives the mocap along straight segments between
+keyframes at ``max_step`` per step, holding ``settle_steps`` at each keyframe for the welded hand
+to catch up. The mocap never overshoots, so the hand converges instead of oscillating (a
+proportional law on the observed hand position does: it lags the mocap).
+
+Keyframes (hand positions, world): above the contact, at the contact, the grip (``grasp``: the
+fingers close there; ``push``: they stay closed from the start), the post-contact waypoints, then
+the hand holds until the chunk is ``episode_steps`` long. Targets outside ``workspace`` are
+clipped to it, as the env clips its mocap.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from lerobot_a0.camera import uv_to_pixels
+from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE, TASK
+
+from .base import Planner, register_planner
+from .geometry import DepthLookupError, as_extrinsics, as_intrinsics, lift_pixels, pixel_rays, point_cloud
+from .heights import HeightLevel, HeightQuery, make_height_chooser, resolve_heights
+
+logger = logging.getLogger(__name__)
+
+OPEN, CLOSED = -1.0, 1.0  # Meta-World's gripper action: -1 opens, +1 closes
+_GRASP_WORDS = re.compile(r"\b(pick|grasp|place|dunk|insert|hammer|unplug|lift|carry)\w*", re.IGNORECASE)
+# A push "from the top", "down" or "up" moves the contact vertically: each post-contact waypoint is
+# the point of its camera ray above or below the contact, not a point at the contact's height.
+_VERTICAL_WORDS = re.compile(r"\b(top|down|up)\b", re.IGNORECASE)
+INTERACTIONS = ("auto", "grasp", "push")
+
+
+@dataclass(frozen=True)
+class MocapMotion:
+    """How the hand moves; distances in metres, durations in control steps."""
+
+    approach_height: float = 0.08  # above the contact before descending onto it
+    grasp_depth: float = 0.015  # below the lifted surface point: the fingers close around, not above
+    clearance: float = 0.08  # of carried waypoints above their target (`resolve_heights`)
+    # A push aims this far past its last waypoint: the welded hand stops short of its mocap under load.
+    push_through: float = 0.02
+    max_step: float = 0.008  # mocap motion per step (Meta-World allows 0.01)
+    settle_steps: int = 4
+    grip_steps: int = 15
+    action_scale: float = 0.01  # metres of mocap motion per unit of action (Meta-World's 1/100)
+    episode_steps: int = 500  # Meta-World's max_path_length: one attempt per episode
+    tcp_below_hand: float = 0.045  # Sawyer: the fingertips' centre below the hand body (measured)
+    workspace_low: tuple[float, float, float] = (-0.5, 0.40, 0.05)  # SawyerXYZEnv's mocap box
+    workspace_high: tuple[float, float, float] = (0.5, 1.0, 0.5)
+
+
+@dataclass
+class MocapPlan:
+    """What `plan_episode` decided, and the actions (n_steps, 4)."""
+
+    actions: np.ndarray
+    interaction: str
+    contact: np.ndarray  # (3,) world, the TCP's target at contact
+    path: np.ndarray  # (K, 3) world, the TCP's targets after contact
+    levels: list[HeightLevel]
+    keyframes: np.ndarray  # (M, 3) hand targets
+    grips: list[float] = field(default_factory=list)  # gripper action held while moving to each keyframe
+
+
+@register_planner("mocap_gripper")
+class MocapGripperPlanner(Planner):
+    """Waypoints (B, T, 2) + depth, calibration and hand position -> Meta-World actions (B, n, 4).
+
+    Args:
+        interaction: "grasp" (close on the contact, carry), "push" (fingers closed, move the contact
+            along the path), or "auto" (grasp for pick/place/insert-like instructions, else push).
+        height_chooser: as `ActionExecutionPlanner`'s ("rule", a level name or a `HeightChooser`).
+        motion: a `MocapMotion` or a dict of its fields.
+    """
+
+    def __init__(
+        self, interaction: str = "auto", height_chooser="rule", motion: MocapMotion | dict | None = None
+    ):
+        if interaction not in INTERACTIONS:
+            raise ValueError(f"interaction must be one of {INTERACTIONS}, got {interaction!r}.")
+        self.interaction = interaction
+        self.height_chooser = make_height_chooser(height_chooser)
+        self.motion = MocapMotion(**motion) if isinstance(motion, dict) else (motion or MocapMotion())
+        if not 0 < self.motion.max_step <= self.motion.action_scale:
+            raise ValueError(
+                f"max_step must be in (0, action_scale = {self.motion.action_scale}] m: an action is clipped "
+                f"to [-1, 1], got {self.motion.max_step}."
+            )
+        self.last_plans: list[MocapPlan] = []
+
+    def action_dim(self, num_waypoints: int) -> int:
+        return 4
+
+    def reset(self) -> None:
+        self.last_plans = []
+
+    def interaction_for(self, instruction: str) -> str:
+        if self.interaction != "auto":
+            return self.interaction
+        return "grasp" if _GRASP_WORDS.search(instruction or "") else "push"
+
+    # ------------------------------------------------------------------ the Planner seam
+    def plan(self, waypoints: torch.Tensor, observation: dict) -> torch.Tensor:
+        missing = [k for k in (DEPTH, CAMERA_INTRINSICS, CAMERA_EXTRINSICS, STATE) if k not in observation]
+        if missing:
+            raise KeyError(
+                f"the mocap_gripper planner needs {missing} in the observation batch; the a0_metaworld env "
+                "gives depth, camera_intrinsics, camera_extrinsics and agent_pos."
+            )
+        batch = _numpy(waypoints)
+        if batch.ndim != 3 or batch.shape[-1] != 2:
+            raise ValueError(f"waypoints must have shape (B, T, 2), got {tuple(batch.shape)}.")
+        tasks = observation.get(TASK)
+        tasks = [tasks] * len(batch) if isinstance(tasks, str) else list(tasks or [""] * len(batch))
+        self.last_plans = [
+            self.plan_episode(
+                batch[b],
+                _numpy(observation[DEPTH][b]).squeeze(),
+                _numpy(observation[CAMERA_INTRINSICS][b]),
+                _numpy(observation[CAMERA_EXTRINSICS][b]),
+                _numpy(observation[STATE][b])[:3],
+                tasks[b] if b < len(tasks) else "",
+            )
+            for b in range(len(batch))
+        ]
+        device = waypoints.device if isinstance(waypoints, torch.Tensor) else "cpu"
+        return torch.as_tensor(
+            np.stack([p.actions for p in self.last_plans]), dtype=torch.float32, device=device
+        )
+
+    # ------------------------------------------------------------------ one episode
+    def plan_episode(
+        self, waypoints_uv, depth, intrinsics, extrinsics, hand, instruction: str = ""
+    ) -> MocapPlan:
+        """One attempt: the actions from the hand at ``hand`` (3,) through the waypoints' keyframes."""
+        waypoints_uv = np.asarray(waypoints_uv, dtype=np.float64)
+        if waypoints_uv.ndim != 2 or waypoints_uv.shape[1] != 2 or not np.isfinite(waypoints_uv).all():
+            raise ValueError(
+                f"waypoints must be finite (T, 2) normalised (u, v), got {waypoints_uv.tolist()}."
+            )
+        depth = np.asarray(depth, dtype=np.float64)
+        intrinsics, extrinsics = as_intrinsics(intrinsics), as_extrinsics(extrinsics)
+        height, width = depth.shape
+        pixels = np.clip(uv_to_pixels(waypoints_uv, width, height), 0.0, [width - 1, height - 1])
+        interaction = self.interaction_for(instruction)
+        surface = lift_pixels(pixels[:1], depth, intrinsics, extrinsics)[0]
+        contact = surface - [0.0, 0.0, self.motion.grasp_depth if interaction == "grasp" else 0.0]
+        path, levels = self._post_contact_path(
+            pixels[1:], depth, intrinsics, extrinsics, contact, instruction, interaction
+        )
+        keyframes, grips = self._keyframes(contact, path, interaction)
+        actions = mocap_actions(
+            np.asarray(hand, dtype=np.float64), keyframes, grips, self.motion, grip_index=2
+        )
+        return MocapPlan(actions, interaction, contact, path, levels, keyframes, grips)
+
+    def _post_contact_path(self, pixels, depth, intrinsics, extrinsics, contact, instruction, interaction):
+        cloud, _ = point_cloud(
+            depth, intrinsics, extrinsics, center=pixels[0] if len(pixels) else None, radius_px=8
+        )
+        support = float(np.percentile(cloud[:, 2], 5)) if len(cloud) else float(contact[2])
+        if not len(pixels):
+            return np.zeros((0, 3)), []
+        origin, directions = pixel_rays(pixels, intrinsics, extrinsics)
+        if interaction == "push" and _VERTICAL_WORDS.search(instruction):
+            return _above_or_below(contact, origin, directions), [HeightLevel.AT_CONTACT_LEVEL] * len(pixels)
+        surfaces = []
+        for pixel in pixels:
+            try:
+                surfaces.append(lift_pixels(pixel[None], depth, intrinsics, extrinsics)[0])
+            except DepthLookupError:
+                surfaces.append(np.array([*contact[:2], support]))
+        query = HeightQuery(
+            instruction=instruction,
+            interaction="press" if interaction == "push" else "grasp",  # push moves at the contact's level
+            contact=contact,
+            support_height=support,
+            surface_points=np.array(surfaces),
+        )
+        levels = list(self.height_chooser.choose(query))
+        return resolve_heights(levels, origin, directions, query, clearance=self.motion.clearance), levels
+
+    def _keyframes(self, contact, path, interaction) -> tuple[np.ndarray, list[float]]:
+        """Hand targets and the gripper action while moving to each (the grip: a repeated target)."""
+        lift = np.array([0.0, 0.0, self.motion.tcp_below_hand])
+        approach = contact + [0.0, 0.0, self.motion.approach_height]
+        carry = CLOSED
+        first = OPEN if interaction == "grasp" else CLOSED
+        if interaction == "push" and len(path):
+            path = _pushed_through(contact, path, self.motion.push_through)
+        targets = [approach + lift, contact + lift, contact + lift, *(p + lift for p in path)]
+        grips = [first, first, carry, *([carry] * len(path))]
+        low, high = np.array(self.motion.workspace_low), np.array(self.motion.workspace_high)
+        targets = np.array(targets)
+        clipped = np.clip(targets, low, high)
+        if not np.allclose(clipped, targets):
+            logger.debug("mocap_gripper: targets clipped to the workspace %s..%s", low, high)
+        return clipped, grips
+
+
+def mocap_actions(
+    start: np.ndarray,
+    keyframes: np.ndarray,
+    grips: list[float],
+    motion: MocapMotion,
+    grip_index: int | None = None,
+) -> np.ndarray:
+    """Actions (n, 4) that move a mocap from ``start`` through ``keyframes`` (M, 3) in straight segments
+    of at most ``motion.max_step`` per step, then hold to ``motion.episode_steps``.
+
+    The gripper action of a segment is its ``grips`` entry. After each segment the hand gets
+    ``settle_steps`` to catch up; at keyframe ``grip_index`` it holds ``grip_steps`` for the grip."""
+    rows, mocap = [], np.asarray(start, dtype=np.float64).copy()
+    for index, (target, grip) in enumerate(zip(keyframes, grips, strict=True)):
+        distance = float(np.linalg.norm(target - mocap))
+        steps = int(np.ceil(distance / motion.max_step)) if distance > 1e-9 else 0
+        if steps:
+            rows += [[*((target - mocap) / steps / motion.action_scale), grip]] * steps
+        mocap = np.asarray(target, dtype=np.float64).copy()
+        if index == grip_index:  # the fingers close (or stay closed) on the contact
+            rows += [[0.0, 0.0, 0.0, grip]] * motion.grip_steps
+        elif steps:
+            rows += [[0.0, 0.0, 0.0, grip]] * motion.settle_steps
+    rows += [[0.0, 0.0, 0.0, grips[-1]]] * max(motion.episode_steps - len(rows), 0)
+    return np.array(rows, dtype=np.float64).reshape(-1, 4)
+
+
+def _pushed_through(contact: np.ndarray, path: np.ndarray, distance: float) -> np.ndarray:
+    """``path`` with its last point moved ``distance`` further along its last segment."""
+    points = np.vstack([contact[None], path])
+    moving = np.nonzero(np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-6)[0]
+    if not len(moving):
+        return path
+    segment = points[moving[-1] + 1] - points[moving[-1]]
+    pushed = path.copy()
+    pushed[-1] = points[-1] + distance * segment / np.linalg.norm(segment)
+    return pushed
+
+
+def _above_or_below(contact: np.ndarray, origin: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Points (K, 3) on the vertical line through ``contact``, each where its ray passes closest."""
+    points = []
+    for direction in directions:
+        horizontal = float(direction[:2] @ direction[:2])
+        t = float((contact[:2] - origin[:2]) @ direction[:2]) / horizontal if horizontal > 1e-12 else 0.0
+        points.append([contact[0], contact[1], float(origin[2] + t * direction[2])])
+    return np.array(points).reshape(-1, 3)
+
+
+def _numpy(value) -> np.ndarray:
+    if isinstance(value, torch.Tensor):
+        return value.detach().cpu().to(torch.float64).numpy()
+    return np.asarray(value, dtype=np.float64)

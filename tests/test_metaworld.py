@@ -1,0 +1,123 @@
+"""Meta-World through LeRobot's env (`lerobot_a0.metaworld`) and the Sawyer's planner
+(`lerobot_a0.planner.mocap`): task names, the env's extra keys, its geometry in LeRobot's image
+convention, the mocap controller, and expert labels that land on the named object."""
+
+import numpy as np
+import pytest
+import torch
+
+from lerobot_a0.data.contract import (
+    CAMERA_EXTRINSICS,
+    CAMERA_INTRINSICS,
+    DEPTH,
+    ENV_DEPTH,
+    ENV_ORACLE_WAYPOINTS,
+    ENV_STATE,
+    STATE,
+    TASK,
+)
+from lerobot_a0.metaworld import A0MetaworldEnvConfig, A0MetaworldOracleEnvConfig, resolve_tasks, task_groups
+from lerobot_a0.planner import make_planner
+from lerobot_a0.planner.mocap import CLOSED, OPEN, MocapMotion, mocap_actions
+
+SIZE = 64  # px: the tests' observation size (the geometry does not depend on it)
+
+
+# ---------------------------------------------------------------------------------- tasks, config
+def test_tasks_groups_and_lists_resolve_as_lerobot_names_them():
+    groups = task_groups()
+    assert [len(groups[g]) for g in ("easy", "medium", "hard", "very_hard")] == [28, 11, 6, 5]
+    assert len(resolve_tasks("mt50")) == 50 and len({t for _, t in resolve_tasks("mt50")}) == 50
+    assert resolve_tasks("metaworld-push-v3, hard")[:2] == [("hard", "push-v3"), ("hard", "assembly-v3")]
+    with pytest.raises(
+        ValueError, match=r"Unknown Meta-World task 'push-v2' \(Meta-World 3 names end in -v3\)"
+    ):
+        resolve_tasks("push-v2")
+    with pytest.raises(ValueError, match="names no Meta-World task"):
+        resolve_tasks(" , ")
+
+
+def test_the_config_declares_the_planners_keys():
+    config = A0MetaworldOracleEnvConfig(task="reach-v3", observation_size=SIZE)
+    assert config.features["pixels/top"].shape == (SIZE, SIZE, 3)
+    assert config.features[ENV_DEPTH].shape == (SIZE, SIZE)
+    assert config.features_map[ENV_DEPTH] == DEPTH and config.features_map[ENV_STATE] == STATE
+    assert config.features[ENV_ORACLE_WAYPOINTS].shape == (5, 2)
+    with pytest.raises(ValueError, match="Unknown Meta-World task 'reach'"):
+        A0MetaworldEnvConfig(task="reach")
+
+
+# ---------------------------------------------------------------------------------- the planner
+def test_mocap_actions_integrate_to_every_keyframe_within_the_action_limits():
+    motion = MocapMotion(episode_steps=200)
+    start = np.array([0.0, 0.6, 0.2])
+    # As the planner lays them out: above the contact, at it, the grip there, then the path.
+    keyframes = np.array([[0.1, 0.7, 0.15], [0.1, 0.7, 0.05], [0.1, 0.7, 0.05], [-0.05, 0.8, 0.05]])
+    actions = mocap_actions(start, keyframes, [OPEN, OPEN, CLOSED, CLOSED], motion, grip_index=2)
+    assert actions.shape == (200, 4) and np.abs(actions[:, :3]).max() <= motion.max_step / motion.action_scale
+    mocap = start + np.cumsum(actions[:, :3] * motion.action_scale, axis=0)
+    for keyframe in keyframes:  # every keyframe is passed exactly
+        assert np.linalg.norm(mocap - keyframe, axis=1).min() < 1e-9
+    np.testing.assert_allclose(mocap[-1], keyframes[-1], atol=1e-9)
+    grip_start = int(np.nonzero(actions[:, 3] == CLOSED)[0][0])
+    held = actions[grip_start : grip_start + motion.grip_steps]
+    assert (held[:, :3] == 0).all()  # the fingers close with the hand still
+
+
+def _flat_table_view(size=96, height=1.0):
+    """A camera looking straight down from ``height`` m at a table at z = 0 (depth = height)."""
+    focal = size / 2
+    intrinsics = np.array([[focal, 0, (size - 1) / 2], [0, focal, (size - 1) / 2], [0, 0, 1.0]])
+    camera_to_world = np.eye(4)
+    camera_to_world[:3, :3] = np.diag([1.0, -1.0, -1.0])  # x right, y down the image, z down
+    camera_to_world[:3, 3] = [0.0, 0.7, height]
+    return np.full((size, size), height), intrinsics, camera_to_world
+
+
+def test_the_planner_lifts_the_contact_and_pushes_along_the_path_at_its_height():
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    planner = make_planner("mocap_gripper", motion={"episode_steps": 300})
+    waypoints = torch.tensor([[[0.5, 0.5], [0.6, 0.5], [0.7, 0.5], [0.7, 0.6], [0.7, 0.6]]])
+    observation = {
+        DEPTH: torch.tensor(depth)[None],
+        CAMERA_INTRINSICS: torch.tensor(intrinsics.ravel())[None],
+        CAMERA_EXTRINSICS: torch.tensor(camera_to_world.ravel())[None],
+        STATE: torch.tensor([[0.0, 0.6, 0.2, 1.0]]),
+        TASK: ["Slide a plate into a cabinet"],
+    }
+    actions = planner.plan(waypoints, observation)
+    assert actions.shape == (1, 300, 4)
+    plan = planner.last_plans[0]
+    assert plan.interaction == "push" and (actions[0, :, 3] == CLOSED).all()
+    np.testing.assert_allclose(
+        plan.contact, [0.0, 0.7, 0.0], atol=0.011
+    )  # (u, v) = centre -> below the camera
+    np.testing.assert_allclose(plan.path[:, 2], 0.0, atol=1e-9)  # pushed along the table
+    # (u, v) = (0.7, 0.5): pixel x = 67.2, (67.2 - 47.5) / 48 m to the side at 1 m.
+    np.testing.assert_allclose(plan.path[1, :2], [0.4104, 0.6896], atol=1e-3)
+    hand = np.array([0.0, 0.6, 0.2]) + np.cumsum(actions[0, :, :3].numpy() * 0.01, axis=0)
+    # The hand ends push_through past the last waypoint along the last move (here -y in the world),
+    # held inside the Sawyer's mocap box (z >= 0.05 m).
+    motion = MocapMotion()
+    pushed = plan.path[-1] + [0.0, -motion.push_through, motion.tcp_below_hand]
+    expected = np.maximum(pushed, motion.workspace_low)
+    np.testing.assert_allclose(hand[-1], expected, atol=1e-6)
+
+
+def test_grasp_words_close_the_fingers_on_the_contact_and_the_errors_name_the_problem():
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    planner = make_planner("mocap_gripper")
+    plan = planner.plan_episode(
+        np.full((5, 2), 0.5), depth, intrinsics, camera_to_world, [0.0, 0.6, 0.2], "Pick and place a puck"
+    )
+    assert plan.interaction == "grasp" and plan.actions[0, 3] == OPEN and plan.actions[-1, 3] == CLOSED
+    assert plan.contact[2] == pytest.approx(-MocapMotion().grasp_depth, abs=1e-6)
+    with pytest.raises(KeyError, match=r"needs \['observation.depth'\]"):
+        planner.plan(
+            torch.zeros(1, 5, 2),
+            {STATE: torch.zeros(1, 4)} | dict.fromkeys((CAMERA_INTRINSICS, CAMERA_EXTRINSICS)),
+        )
+    with pytest.raises(ValueError, match="waypoints must be finite"):
+        planner.plan_episode(np.full((5, 2), np.nan), depth, intrinsics, camera_to_world, [0, 0.6, 0.2])
+    with pytest.raises(ValueError, match="max_step must be in"):
+        make_planner("mocap_gripper", motion={"max_step": 0.02})

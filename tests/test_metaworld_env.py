@@ -1,0 +1,91 @@
+"""The a0_metaworld env on LeRobot's Meta-World env: its extra keys, its geometry in LeRobot's image
+convention, the mocap controller on the real Sawyer, and expert labels on the named object."""
+
+import numpy as np
+import pytest
+
+from lerobot_a0.data.contract import (
+    ENV_CAMERA_EXTRINSICS,
+    ENV_CAMERA_INTRINSICS,
+    ENV_DEPTH,
+    ENV_PIXELS,
+    ENV_STATE,
+)
+from lerobot_a0.planner.mocap import OPEN, MocapMotion, mocap_actions
+
+pytest.importorskip("metaworld", reason="Meta-World is not installed (pip install -e '.[metaworld]')")
+
+SIZE = 64  # px: the observation size of these tests (the geometry does not depend on it)
+
+
+@pytest.fixture(scope="module")
+def push_env():
+    from lerobot_a0.metaworld.env import A0MetaworldEnv
+
+    env = A0MetaworldEnv("push-v3", observation_size=SIZE)
+    yield env
+    env.close()
+
+
+def test_the_env_gives_rgbd_state_and_calibration_in_lerobots_image_convention(push_env):
+    import mujoco
+
+    from lerobot_a0.camera import project
+
+    observation, info = push_env.reset(seed=1000)
+    assert (
+        observation[ENV_PIXELS]["top"].shape == (SIZE, SIZE, 3)
+        and observation[ENV_PIXELS]["top"].dtype == np.uint8
+    )
+    assert observation[ENV_DEPTH].shape == (SIZE, SIZE) and observation[ENV_STATE].shape == (4,)
+    assert observation[ENV_CAMERA_INTRINSICS].shape == (9,) and observation[ENV_CAMERA_EXTRINSICS].shape == (
+        16,
+    )
+    assert info == {"is_success": False}
+    sawyer = push_env.sawyer
+    np.testing.assert_allclose(observation[ENV_STATE][:3], sawyer.get_endeff_pos(), atol=1e-6)
+    # The puck projects onto itself in the (turned) segmentation, and depth there is its surface.
+    intrinsics, camera_to_world = push_env.calibration()
+    pixel, camera_z = project(sawyer._get_pos_objects()[None], intrinsics, camera_to_world)
+    renderer = mujoco.Renderer(sawyer.model, SIZE, SIZE)
+    renderer.enable_segmentation_rendering()
+    renderer.update_scene(sawyer.data, camera="corner2")
+    segmentation = renderer.render()[::-1, ::-1, 0]
+    renderer.close()
+    column, row = np.round(pixel[0]).astype(int)
+    puck_geoms = {
+        g for g in range(sawyer.model.ngeom) if sawyer.model.geom_bodyid[g] == sawyer.model.body("obj").id
+    }
+    assert segmentation[row, column] in puck_geoms
+    assert abs(observation[ENV_DEPTH][row, column] - camera_z[0]) < 0.03
+    # Pixel (x, y) of LeRobot's frame is (W - 1 - x, H - 1 - y) of the renderer's.
+    assert observation[ENV_PIXELS]["top"].shape == push_env.render().shape
+
+
+def test_the_controller_reaches_a_target_within_5_mm(push_env):
+    observation, _ = push_env.reset(seed=1001)
+    start = observation[ENV_STATE][:3].astype(np.float64)
+    target = start + [0.08, 0.06, -0.05]  # in free space above the table
+    motion = MocapMotion(episode_steps=60)
+    for action in mocap_actions(start, target[None], [OPEN], motion):
+        observation, *_ = push_env.step(action.astype(np.float32))
+    assert np.linalg.norm(observation[ENV_STATE][:3] - target) < 0.005
+
+
+def test_expert_labels_land_on_the_object_and_leave_the_scene_as_it_was(push_env):
+    from lerobot_a0.camera import project
+    from lerobot_a0.metaworld.labels import expert_waypoints
+
+    observation, _ = push_env.reset(seed=1002)
+    sawyer = push_env.sawyer
+    before = sawyer.data.qpos.copy(), sawyer.curr_path_length
+    waypoints, track = expert_waypoints(push_env)
+    assert track.success and waypoints.shape == (5, 2) and waypoints.dtype == np.float32
+    np.testing.assert_array_equal(sawyer.data.qpos, before[0])
+    assert sawyer.curr_path_length == before[1]
+    intrinsics, camera_to_world = push_env.calibration()
+    puck_pixel, _ = project(sawyer._get_pos_objects()[None], intrinsics, camera_to_world)
+    assert np.linalg.norm(waypoints[0] * SIZE - puck_pixel[0]) < 0.05 * SIZE  # the contact is at the puck
+    goal_pixel, _ = project(sawyer._target_pos[None], intrinsics, camera_to_world)
+    assert np.linalg.norm(waypoints[-1] * SIZE - goal_pixel[0]) < 0.08 * SIZE  # the path ends at the goal
+    assert np.linalg.norm(waypoints[-1] - waypoints[0]) > 0.1  # and it goes somewhere
