@@ -16,6 +16,8 @@ from collections.abc import Callable
 
 import torch
 
+from lerobot_a0.data.contract import TASK
+
 _PLANNERS: dict[str, type[Planner]] = {}
 # Planners whose module needs heavy imports (MuJoCo, mink): imported on first use only.
 _LAZY_PLANNERS = {
@@ -38,6 +40,14 @@ class Planner(ABC):
     def action_dim(self, num_waypoints: int) -> int | None:
         """Size of one action this planner emits, if known without observations."""
         return None
+
+
+def batch_instructions(observation: dict, batch_size: int) -> list[str]:
+    """One instruction per batch element from LeRobot's ``task`` (a string for all, or one each);
+    "" where there is none."""
+    tasks = observation.get(TASK)
+    tasks = [tasks] * batch_size if isinstance(tasks, str) else list(tasks or [])
+    return [*tasks, *[""] * (batch_size - len(tasks))][:batch_size]
 
 
 def register_planner(name: str) -> Callable[[type[Planner]], type[Planner]]:

@@ -28,7 +28,7 @@ import torch
 from lerobot_a0.camera import uv_to_pixels
 from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE
 
-from .base import Planner, register_planner
+from .base import Planner, batch_instructions, register_planner
 from .geometry import (
     DepthLookupError,
     as_extrinsics,
@@ -226,8 +226,7 @@ class ActionExecutionPlanner(Planner):
         batch = _to_numpy(waypoints)
         if batch.ndim != 3 or batch.shape[-1] != 2:
             raise ValueError(f"waypoints must have shape (B, T, 2), got {tuple(batch.shape)}.")
-        tasks = observation.get("task")
-        tasks = [tasks] * len(batch) if isinstance(tasks, str) else list(tasks or [""] * len(batch))
+        instructions = batch_instructions(observation, len(batch))
         chunks = []
         self.last_plans, self.last_failures, self.last_errors = [], [], []
         for b in range(len(batch)):
@@ -239,7 +238,7 @@ class ActionExecutionPlanner(Planner):
                     _to_numpy(observation[CAMERA_INTRINSICS][b]),
                     _to_numpy(observation[CAMERA_EXTRINSICS][b]),
                     state,
-                    tasks[b] if b < len(tasks) else "",
+                    instructions[b],
                 )
             except PlanningError as err:
                 if self.on_failure == "raise":

@@ -24,9 +24,9 @@ import numpy as np
 import torch
 
 from lerobot_a0.camera import uv_to_pixels
-from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE, TASK
+from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE
 
-from .base import Planner, register_planner
+from .base import Planner, batch_instructions, register_planner
 from .geometry import DepthLookupError, as_extrinsics, as_intrinsics, lift_pixels, pixel_rays, point_cloud
 from .heights import HeightLevel, HeightQuery, make_height_chooser, resolve_heights
 
@@ -120,8 +120,7 @@ class MocapGripperPlanner(Planner):
         batch = _numpy(waypoints)
         if batch.ndim != 3 or batch.shape[-1] != 2:
             raise ValueError(f"waypoints must have shape (B, T, 2), got {tuple(batch.shape)}.")
-        tasks = observation.get(TASK)
-        tasks = [tasks] * len(batch) if isinstance(tasks, str) else list(tasks or [""] * len(batch))
+        instructions = batch_instructions(observation, len(batch))
         self.last_plans = [
             self.plan_episode(
                 batch[b],
@@ -129,7 +128,7 @@ class MocapGripperPlanner(Planner):
                 _numpy(observation[CAMERA_INTRINSICS][b]),
                 _numpy(observation[CAMERA_EXTRINSICS][b]),
                 _numpy(observation[STATE][b])[:3],
-                tasks[b] if b < len(tasks) else "",
+                instructions[b],
             )
             for b in range(len(batch))
         ]
