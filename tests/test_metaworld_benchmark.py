@@ -118,6 +118,8 @@ def test_every_column_runs_end_to_end_on_one_task_and_resumes(tmp_path):
     )
     assert 0.0 <= written["columns"]["a0"]["door-close-v3"] <= 1.0 and written["train_budget_s"]["a0"] > 0
     assert (tmp_path / "metaworld.md").read_text().startswith("| group | oracle | a0 |")
+    assert written["gifs"]["oracle"] == {"easy": "gifs/oracle/easy.gif"}
+    assert (settings.work_dir / "gifs" / "oracle" / "easy.gif").stat().st_size > 1000
     state = json.loads((settings.work_dir / "state.json").read_text())
     assert {"scenes", "train_a0", "eval_oracle", "eval_a0"} <= set(state)
     assert run(settings, tmp_path / "metaworld.json") == results  # every stage done: nothing reruns

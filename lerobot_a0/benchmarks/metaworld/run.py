@@ -11,7 +11,8 @@ from its last checkpoint and the scene writer from its last complete scene):
    waypoints through the same planner).
 
 Writes ``--results`` (JSON: per-task rates per column, the groups' means, the published MT50 rows,
-the episodes and the training time) and its markdown table beside it.
+the episodes and the training time) and its markdown table beside it, and one GIF per group and
+column under ``<work-dir>/gifs/`` (an episode of the group's first task that succeeded).
 
     lerobot-a0-metaworld --work-dir outputs/metaworld --tasks mt50 --scenes 40 --episodes 2
 """
@@ -225,8 +226,22 @@ def run(settings: Settings, results_path: Path) -> dict:
             )
         )
     results = build_results(settings, run_stages(stages, state, "Meta-World"))
+    results["gifs"] = {column: column_gifs(settings, column, results) for column in settings.columns}
     write_results(results, results_path, results_table(results))
     return results
+
+
+def column_gifs(settings: Settings, column: str, results: dict) -> dict[str, str]:
+    """``<work-dir>/gifs/<column>/<group>.gif``, named relative to the work dir."""
+    from lerobot_a0.benchmarks.metaworld.pictures import group_gifs
+
+    written = group_gifs(
+        settings.work_dir / "eval" / column,
+        settings.work_dir / "gifs" / column,
+        results["episodes"][column],
+        resolve_tasks(settings.tasks),
+    )
+    return {group: str(Path(path).relative_to(settings.work_dir)) for group, path in written.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
