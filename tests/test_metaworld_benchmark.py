@@ -43,9 +43,14 @@ def test_results_name_tasks_average_groups_and_quote_the_published_rows(tmp_path
         work_dir=tmp_path, tasks="push-v3,reach-v3,door-open-v3", episodes=2, columns=("oracle",)
     )
     outcomes = {"push-v3": [True, False], "reach-v3": [True, True], "door-open-v3": [False, False]}
-    successes = per_task_successes(_eval_info(settings, outcomes), settings)
+    successes = per_task_successes(_eval_info(settings, outcomes), settings.tasks, settings.eval_seed)
     assert successes["push-v3"] == {"5000": True, "5001": False}
-    results = build_results(settings, {"eval_oracle": successes})
+    assert settings.group_tasks() == {"hard": ["push-v3"], "easy": ["reach-v3", "door-open-v3"]}
+    by_group = {
+        f"eval_oracle_{group}": {task: successes[task] for task in tasks}
+        for group, tasks in settings.group_tasks().items()
+    }
+    results = build_results(settings, by_group)
     assert results["columns"]["oracle"] == {"push-v3": 0.5, "reach-v3": 1.0, "door-open-v3": 0.0}
     groups = results["groups"]["oracle"]
     assert groups["hard"] == 0.5 and groups["easy"] == 0.5 and groups["medium"] is None
@@ -121,5 +126,5 @@ def test_every_column_runs_end_to_end_on_one_task_and_resumes(tmp_path):
     assert written["gifs"]["oracle"] == {"easy": "gifs/oracle/easy.gif"}
     assert (settings.work_dir / "gifs" / "oracle" / "easy.gif").stat().st_size > 1000
     state = json.loads((settings.work_dir / "state.json").read_text())
-    assert {"scenes", "train_a0", "eval_oracle", "eval_a0"} <= set(state)
+    assert {"scenes", "train_a0", "eval_oracle_easy", "eval_a0_easy"} <= set(state)
     assert run(settings, tmp_path / "metaworld.json") == results  # every stage done: nothing reruns

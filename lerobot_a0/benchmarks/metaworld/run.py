@@ -5,10 +5,10 @@ from its last checkpoint and the scene writer from its last complete scene):
 
 1. ``scenes``: ``--scenes`` labelled still scenes per task (`scenes`, seeds from ``--scene-seed``);
 2. ``train_a0``: ``lerobot-train --policy.type=a0`` on them (``--preset``, ``--steps``);
-3. ``eval_<column>``: one ``lerobot-eval`` over every task for each column, the same seeds
-   (``--eval-seed`` ..., never a scene's): ``oracle`` (the expert's waypoints through the
-   ``mocap_gripper`` planner: the ceiling of the representation) and ``a0`` (the checkpoint's own
-   waypoints through the same planner).
+3. ``eval_<column>_<group>``: one ``lerobot-eval`` per column and difficulty group, the same seeds
+   (``--eval-seed`` ..., never a scene's), so an interrupted evaluation keeps its finished groups:
+   ``oracle`` (the expert's waypoints through the ``mocap_gripper`` planner: the ceiling of the
+   representation) and ``a0`` (the checkpoint's own waypoints through the same planner).
 
 Writes ``--results`` (JSON: per-task rates per column, the groups' means, the published MT50 rows,
 the episodes and the training time) and its markdown table beside it, and one GIF per group and
@@ -68,6 +68,13 @@ class Settings:
     def task_names(self) -> list[str]:
         return [task for _, task in resolve_tasks(self.tasks)]
 
+    def group_tasks(self) -> dict[str, list[str]]:
+        """The tasks asked for, by difficulty group, in LeRobot's order."""
+        groups: dict[str, list[str]] = {}
+        for group, task in resolve_tasks(self.tasks):
+            groups.setdefault(group, []).append(task)
+        return groups
+
 
 # ------------------------------------------------------------------------------------------ stages
 def write_scenes_stage(settings: Settings) -> dict:
@@ -105,9 +112,10 @@ def train_a0_stage(settings: Settings, scenes: dict) -> dict:
     )
 
 
-def evaluate_column(settings: Settings, column: str, checkpoint: str | None) -> dict:
-    """One ``lerobot-eval`` of ``column`` over every task; per-task success per seed."""
-    output = settings.work_dir / "eval" / column
+def evaluate_column(settings: Settings, column: str, checkpoint: str | None, group: str) -> dict:
+    """One ``lerobot-eval`` of ``column`` over ``group``'s tasks; per-task success per seed."""
+    tasks = ",".join(settings.group_tasks()[group])
+    output = settings.work_dir / "eval" / column / group
     if output.exists():
         shutil.rmtree(output)
     policy = (
@@ -120,7 +128,7 @@ def evaluate_column(settings: Settings, column: str, checkpoint: str | None) -> 
             executable("lerobot-eval"),
             *policy,
             "--policy.planner=mocap_gripper",
-            f"--env.task={settings.tasks}",
+            f"--env.task={tasks}",
             f"--env.observation_size={settings.observation_size}",
             f"--eval.n_episodes={settings.episodes}",
             "--eval.batch_size=1",
@@ -129,20 +137,20 @@ def evaluate_column(settings: Settings, column: str, checkpoint: str | None) -> 
             f"--seed={settings.eval_seed}",
             f"--output_dir={output}",
         ],
-        settings.log(f"eval_{column}"),
+        settings.log(f"eval_{column}_{group}"),
     )
-    return per_task_successes(json.loads((output / "eval_info.json").read_text()), settings)
+    return per_task_successes(json.loads((output / "eval_info.json").read_text()), tasks, settings.eval_seed)
 
 
-def per_task_successes(info: dict, settings: Settings) -> dict[str, dict[str, bool]]:
-    """lerobot-eval's ``per_task`` entries ({task_group, task_id}) by task name, episode i on seed
-    ``eval_seed + i`` (batch size 1)."""
+def per_task_successes(info: dict, tasks: str, eval_seed: int) -> dict[str, dict[str, bool]]:
+    """lerobot-eval's ``per_task`` entries ({task_group, task_id}) of a run over ``tasks`` (its
+    ``--env.task``) by task name, episode i on seed ``eval_seed + i`` (batch size 1)."""
     names: dict[tuple[str, int], str] = {}
-    for group, task in resolve_tasks(settings.tasks):
+    for group, task in resolve_tasks(tasks):
         names[(group, sum(1 for key in names if key[0] == group))] = task
     return {
         names[(entry["task_group"], entry["task_id"])]: {
-            str(settings.eval_seed + i): bool(s) for i, s in enumerate(entry["metrics"]["successes"])
+            str(eval_seed + i): bool(s) for i, s in enumerate(entry["metrics"]["successes"])
         }
         for entry in info["per_task"]
     }
@@ -160,18 +168,26 @@ def group_rates(rates: dict[str, float], settings: Settings) -> dict[str, float 
     return means
 
 
+def column_episodes(settings: Settings, results: dict, column: str) -> dict[str, dict[str, bool]]:
+    """Every group's evaluation of ``column`` in one {task: {seed: success}}."""
+    return {
+        task: seeds
+        for group in settings.group_tasks()
+        for task, seeds in results[f"eval_{column}_{group}"].items()
+    }
+
+
 def build_results(settings: Settings, results: dict) -> dict:
+    episodes = {column: column_episodes(settings, results, column) for column in settings.columns}
     columns = {
-        column: {
-            task: float(np.mean(list(seeds.values()))) for task, seeds in results[f"eval_{column}"].items()
-        }
+        column: {task: float(np.mean(list(seeds.values()))) for task, seeds in episodes[column].items()}
         for column in settings.columns
     }
     training = results.get("train_a0") or {}
     return {
         "columns": columns,
         "groups": {column: group_rates(rates, settings) for column, rates in columns.items()},
-        "episodes": {column: results[f"eval_{column}"] for column in settings.columns},
+        "episodes": episodes,
         "published": {name: {g: v / 100 for g, v in row.items()} for name, row in PUBLISHED.items()},
         "episodes_per_task": settings.episodes,
         "eval_seeds": [settings.eval_seed, settings.eval_seed + settings.episodes - 1],
@@ -217,14 +233,15 @@ def run(settings: Settings, results_path: Path) -> dict:
             Stage("train_a0", lambda done: train_a0_stage(settings, done["scenes"])),
         ]
     for column in settings.columns:
-        stages.append(
-            Stage(
-                f"eval_{column}",
-                lambda done, column=column: evaluate_column(
-                    settings, column, (done.get("train_a0") or {}).get("checkpoint")
-                ),
+        for group in settings.group_tasks():
+            stages.append(
+                Stage(
+                    f"eval_{column}_{group}",
+                    lambda done, column=column, group=group: evaluate_column(
+                        settings, column, (done.get("train_a0") or {}).get("checkpoint"), group
+                    ),
+                )
             )
-        )
     results = build_results(settings, run_stages(stages, state, "Meta-World"))
     results["gifs"] = {column: column_gifs(settings, column, results) for column in settings.columns}
     write_results(results, results_path, results_table(results))
@@ -235,12 +252,14 @@ def column_gifs(settings: Settings, column: str, results: dict) -> dict[str, str
     """``<work-dir>/gifs/<column>/<group>.gif``, named relative to the work dir."""
     from lerobot_a0.benchmarks.metaworld.pictures import group_gifs
 
-    written = group_gifs(
-        settings.work_dir / "eval" / column,
-        settings.work_dir / "gifs" / column,
-        results["episodes"][column],
-        resolve_tasks(settings.tasks),
-    )
+    written = {}
+    for group, tasks in settings.group_tasks().items():
+        written |= group_gifs(
+            settings.work_dir / "eval" / column / group,
+            settings.work_dir / "gifs" / column,
+            results["episodes"][column],
+            [(group, task) for task in tasks],
+        )
     return {group: str(Path(path).relative_to(settings.work_dir)) for group, path in written.items()}
 
 
