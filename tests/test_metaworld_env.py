@@ -58,8 +58,8 @@ def test_the_env_gives_rgbd_state_and_calibration_in_lerobots_image_convention(p
     }
     assert segmentation[row, column] in puck_geoms
     assert abs(observation[ENV_DEPTH][row, column] - camera_z[0]) < 0.03
-    # Pixel (x, y) of LeRobot's frame is (W - 1 - x, H - 1 - y) of the renderer's.
-    assert observation[ENV_PIXELS]["top"].shape == push_env.render().shape
+    # What lerobot-eval films is the frame the policy saw.
+    np.testing.assert_array_equal(push_env.render(), observation[ENV_PIXELS]["top"])
 
 
 def test_the_controller_reaches_a_target_within_5_mm(push_env):

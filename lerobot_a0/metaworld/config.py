@@ -33,7 +33,8 @@ from lerobot_a0.data.contract import (
 
 from .tasks import resolve_tasks
 
-CAMERA = "top"  # as in `lerobot_a0.metaworld.env` (kept here so the config imports no metaworld)
+CAMERA = "top"  # LeRobot's name for the frames of Meta-World's corner2 camera
+MUJOCO_CAMERA = "corner2"
 ACTION_DIM = 4
 STATE_DIM = 4
 

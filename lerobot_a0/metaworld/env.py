@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from lerobot_a0.camera import intrinsics_from_fovy, mujoco_camera_to_world
+from lerobot_a0.camera import mujoco_camera_calibration
 from lerobot_a0.data.contract import (
     CAMERA_EXTRINSICS_SHAPE,
     CAMERA_INTRINSICS_SHAPE,
@@ -32,6 +32,8 @@ from lerobot_a0.data.contract import (
 )
 from lerobot_a0.sim.rendering import RgbdRenderer
 
+from .config import CAMERA, MUJOCO_CAMERA, STATE_DIM
+
 try:
     from lerobot.envs.metaworld import MetaworldEnv
 except ImportError as err:  # metaworld is an extra
@@ -40,9 +42,6 @@ except ImportError as err:  # metaworld is an extra
         "with MuJoCo < 3.17)."
     ) from err
 
-CAMERA = "top"  # LeRobot's name for the frames of Meta-World's corner2 camera
-MUJOCO_CAMERA = "corner2"
-STATE_DIM = 4
 # The 180-degree turn of LeRobot's frames, as a change of camera axes: x and y flip, z stays.
 _TURN = np.diag([-1.0, -1.0, 1.0, 1.0])
 
@@ -84,10 +83,10 @@ class A0MetaworldEnv(MetaworldEnv):
     def calibration(self) -> tuple[np.ndarray, np.ndarray]:
         """(K (3, 3), camera-to-world (4, 4)) of the observation's image (LeRobot's convention)."""
         env = self.sawyer
-        camera = env.model.camera(MUJOCO_CAMERA).id
         size = self.observation_size
-        intrinsics = intrinsics_from_fovy(float(env.model.cam_fovy[camera]), size, size)
-        camera_to_world = mujoco_camera_to_world(env.data.cam_xpos[camera], env.data.cam_xmat[camera])
+        intrinsics, camera_to_world = mujoco_camera_calibration(
+            env.model, env.data, MUJOCO_CAMERA, size, size
+        )
         return intrinsics, turned_camera_to_world(camera_to_world)
 
     def render_rgbd(self) -> tuple[np.ndarray, np.ndarray]:

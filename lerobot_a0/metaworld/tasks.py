@@ -67,3 +67,11 @@ def resolve_tasks(spec: str) -> list[tuple[str, str]]:
     if not resolved:
         raise ValueError("--env.task names no Meta-World task; give e.g. 'push-v3', 'easy' or 'mt50'.")
     return resolved
+
+
+def tasks_by_group(spec: str) -> dict[str, list[str]]:
+    """`resolve_tasks` by difficulty group, in order: lerobot-eval numbers each group's tasks 0, 1, ..."""
+    groups: dict[str, list[str]] = {}
+    for group, task in resolve_tasks(spec):
+        groups.setdefault(group, []).append(task)
+    return groups

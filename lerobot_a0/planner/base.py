@@ -14,6 +14,7 @@ import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 
+import numpy as np
 import torch
 
 from lerobot_a0.data.contract import TASK
@@ -40,6 +41,13 @@ class Planner(ABC):
     def action_dim(self, num_waypoints: int) -> int | None:
         """Size of one action this planner emits, if known without observations."""
         return None
+
+
+def as_float64(value) -> np.ndarray:
+    """A tensor or array-like as a float64 numpy array (what the planners compute in)."""
+    if isinstance(value, torch.Tensor):
+        return value.detach().cpu().to(torch.float64).numpy()
+    return np.asarray(value, dtype=np.float64)
 
 
 def batch_instructions(observation: dict, batch_size: int) -> list[str]:

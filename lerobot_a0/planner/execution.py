@@ -28,7 +28,7 @@ import torch
 from lerobot_a0.camera import uv_to_pixels
 from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE
 
-from .base import Planner, batch_instructions, register_planner
+from .base import Planner, as_float64, batch_instructions, register_planner
 from .geometry import (
     DepthLookupError,
     as_extrinsics,
@@ -129,14 +129,8 @@ class _Episode:
     start_pose: np.ndarray  # (4, 4) TCP pose at start_q
 
 
-def _to_numpy(value) -> np.ndarray:
-    if isinstance(value, torch.Tensor):
-        return value.detach().cpu().to(torch.float64).numpy()
-    return np.asarray(value, dtype=np.float64)
-
-
 def _depth_map(value) -> np.ndarray:
-    depth = _to_numpy(value)
+    depth = as_float64(value)
     if depth.ndim == 3 and 1 in (depth.shape[0], depth.shape[-1]):
         depth = depth.reshape(depth.shape[1:] if depth.shape[0] == 1 else depth.shape[:2])
     if depth.ndim != 2:
@@ -223,20 +217,20 @@ class ActionExecutionPlanner(Planner):
                 "a0_tabletop env they come from its depth, camera_intrinsics, camera_extrinsics and "
                 "agent_pos observations; keep them in the policy's input (identity-normalized for state)."
             )
-        batch = _to_numpy(waypoints)
+        batch = as_float64(waypoints)
         if batch.ndim != 3 or batch.shape[-1] != 2:
             raise ValueError(f"waypoints must have shape (B, T, 2), got {tuple(batch.shape)}.")
         instructions = batch_instructions(observation, len(batch))
         chunks = []
         self.last_plans, self.last_failures, self.last_errors = [], [], []
         for b in range(len(batch)):
-            state = _to_numpy(observation[STATE][b])
+            state = as_float64(observation[STATE][b])
             try:
                 plan = self.plan_episode(
                     batch[b],
                     _depth_map(observation[DEPTH][b]),
-                    _to_numpy(observation[CAMERA_INTRINSICS][b]),
-                    _to_numpy(observation[CAMERA_EXTRINSICS][b]),
+                    as_float64(observation[CAMERA_INTRINSICS][b]),
+                    as_float64(observation[CAMERA_EXTRINSICS][b]),
                     state,
                     instructions[b],
                 )

@@ -26,7 +26,7 @@ import torch
 from lerobot_a0.camera import uv_to_pixels
 from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE
 
-from .base import Planner, batch_instructions, register_planner
+from .base import Planner, as_float64, batch_instructions, register_planner
 from .geometry import DepthLookupError, as_extrinsics, as_intrinsics, lift_pixels, pixel_rays, point_cloud
 from .heights import HeightLevel, HeightQuery, make_height_chooser, resolve_heights
 
@@ -117,17 +117,17 @@ class MocapGripperPlanner(Planner):
                 f"the mocap_gripper planner needs {missing} in the observation batch; the a0_metaworld env "
                 "gives depth, camera_intrinsics, camera_extrinsics and agent_pos."
             )
-        batch = _numpy(waypoints)
+        batch = as_float64(waypoints)
         if batch.ndim != 3 or batch.shape[-1] != 2:
             raise ValueError(f"waypoints must have shape (B, T, 2), got {tuple(batch.shape)}.")
         instructions = batch_instructions(observation, len(batch))
         self.last_plans = [
             self.plan_episode(
                 batch[b],
-                _numpy(observation[DEPTH][b]).squeeze(),
-                _numpy(observation[CAMERA_INTRINSICS][b]),
-                _numpy(observation[CAMERA_EXTRINSICS][b]),
-                _numpy(observation[STATE][b])[:3],
+                as_float64(observation[DEPTH][b]).squeeze(),
+                as_float64(observation[CAMERA_INTRINSICS][b]),
+                as_float64(observation[CAMERA_EXTRINSICS][b]),
+                as_float64(observation[STATE][b])[:3],
                 instructions[b],
             )
             for b in range(len(batch))
@@ -254,9 +254,3 @@ def _above_or_below(contact: np.ndarray, origin: np.ndarray, directions: np.ndar
         t = float((contact[:2] - origin[:2]) @ direction[:2]) / horizontal if horizontal > 1e-12 else 0.0
         points.append([contact[0], contact[1], float(origin[2] + t * direction[2])])
     return np.array(points).reshape(-1, 3)
-
-
-def _numpy(value) -> np.ndarray:
-    if isinstance(value, torch.Tensor):
-        return value.detach().cpu().to(torch.float64).numpy()
-    return np.asarray(value, dtype=np.float64)

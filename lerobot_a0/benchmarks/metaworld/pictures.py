@@ -33,21 +33,13 @@ def write_gif(frames: list[np.ndarray], path: Path, side: int = GIF_SIDE) -> Pat
     return path
 
 
-def group_gifs(eval_dir: Path, output: Path, successes: dict[str, dict[str, bool]], tasks) -> dict[str, str]:
-    """``<output>/<group>.gif`` for each group: the first episode video of the group's first task that
-    succeeded (else of its first task). ``tasks`` are (group, task) in lerobot-eval's order, whose
-    videos lie in ``<eval_dir>/videos/<group>_<index>/``."""
-    chosen: dict[str, tuple[int, bool]] = {}
-    indices: dict[str, int] = {}
-    for group, task in tasks:
-        index = indices.get(group, 0)
-        indices[group] = index + 1
-        succeeded = any(successes.get(task, {}).values())
-        if group not in chosen or (succeeded and not chosen[group][1]):
-            chosen[group] = (index, succeeded)
-    written = {}
-    for group, (index, _) in chosen.items():
-        videos = sorted((eval_dir / "videos" / f"{group}_{index}").glob("*.mp4"))
-        if videos:
-            written[group] = str(write_gif(video_frames(videos[0]), output / f"{group}.gif"))
-    return written
+def group_gif(
+    eval_dir: Path, group: str, tasks: list[str], successes: dict[str, dict[str, bool]], path: Path
+) -> Path | None:
+    """``path``: the first episode video of the first of ``group``'s ``tasks`` that succeeded (else of
+    its first task), from the group's ``lerobot-eval`` run in ``eval_dir``, whose videos lie in
+    ``videos/<group>_<task index>/``. None when that run wrote no video."""
+    succeeded = [index for index, task in enumerate(tasks) if any(successes.get(task, {}).values())]
+    index = succeeded[0] if succeeded else 0
+    videos = sorted((eval_dir / "videos" / f"{group}_{index}").glob("*.mp4"))
+    return write_gif(video_frames(videos[0]), path) if videos else None

@@ -33,7 +33,7 @@ from lerobot_a0.benchmarks.commands import executable, run_command
 from lerobot_a0.benchmarks.report import percent, write_results
 from lerobot_a0.benchmarks.stages import Stage, StageState, run_stages
 from lerobot_a0.benchmarks.training import train
-from lerobot_a0.metaworld.tasks import GROUPS, MT50, resolve_tasks
+from lerobot_a0.metaworld.tasks import GROUPS, MT50, resolve_tasks, tasks_by_group
 
 logger = logging.getLogger(__name__)
 
@@ -70,10 +70,7 @@ class Settings:
 
     def group_tasks(self) -> dict[str, list[str]]:
         """The tasks asked for, by difficulty group, in LeRobot's order."""
-        groups: dict[str, list[str]] = {}
-        for group, task in resolve_tasks(self.tasks):
-            groups.setdefault(group, []).append(task)
-        return groups
+        return tasks_by_group(self.tasks)
 
 
 # ------------------------------------------------------------------------------------------ stages
@@ -145,9 +142,11 @@ def evaluate_column(settings: Settings, column: str, checkpoint: str | None, gro
 def per_task_successes(info: dict, tasks: str, eval_seed: int) -> dict[str, dict[str, bool]]:
     """lerobot-eval's ``per_task`` entries ({task_group, task_id}) of a run over ``tasks`` (its
     ``--env.task``) by task name, episode i on seed ``eval_seed + i`` (batch size 1)."""
-    names: dict[tuple[str, int], str] = {}
-    for group, task in resolve_tasks(tasks):
-        names[(group, sum(1 for key in names if key[0] == group))] = task
+    names = {
+        (group, index): task
+        for group, group_tasks in tasks_by_group(tasks).items()
+        for index, task in enumerate(group_tasks)
+    }
     return {
         names[(entry["task_group"], entry["task_id"])]: {
             str(eval_seed + i): bool(s) for i, s in enumerate(entry["metrics"]["successes"])
@@ -159,11 +158,11 @@ def per_task_successes(info: dict, tasks: str, eval_seed: int) -> dict[str, dict
 # ------------------------------------------------------------------------------------------ results
 def group_rates(rates: dict[str, float], settings: Settings) -> dict[str, float | None]:
     """Each group's mean over its tasks that were run, and MT50's over all of them."""
-    by_group: dict[str, list[float]] = {group: [] for group in GROUPS}
-    for group, task in resolve_tasks(settings.tasks):
-        if task in rates:
-            by_group[group].append(rates[task])
-    means = {group: float(np.mean(v)) if v else None for group, v in by_group.items()}
+    tasks = settings.group_tasks()
+    means: dict[str, float | None] = {}
+    for group in GROUPS:
+        measured = [rates[task] for task in tasks.get(group, []) if task in rates]
+        means[group] = float(np.mean(measured)) if measured else None
     means[MT50] = float(np.mean(list(rates.values()))) if rates else None
     return means
 
@@ -250,16 +249,19 @@ def run(settings: Settings, results_path: Path) -> dict:
 
 def column_gifs(settings: Settings, column: str, results: dict) -> dict[str, str]:
     """``<work-dir>/gifs/<column>/<group>.gif``, named relative to the work dir."""
-    from lerobot_a0.benchmarks.metaworld.pictures import group_gifs
+    from lerobot_a0.benchmarks.metaworld.pictures import group_gif
 
     written = {}
     for group, tasks in settings.group_tasks().items():
-        written |= group_gifs(
+        gif = group_gif(
             settings.work_dir / "eval" / column / group,
-            settings.work_dir / "gifs" / column,
+            group,
+            tasks,
             results["episodes"][column],
-            [(group, task) for task in tasks],
+            settings.work_dir / "gifs" / column / f"{group}.gif",
         )
+        if gif is not None:
+            written[group] = gif
     return {group: str(Path(path).relative_to(settings.work_dir)) for group, path in written.items()}
 
 

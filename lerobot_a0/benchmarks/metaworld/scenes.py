@@ -29,9 +29,9 @@ from lerobot_a0.data.contract import (
     waypoint_features,
 )
 from lerobot_a0.data.writer import Episode, WaypointDatasetWriter
+from lerobot_a0.metaworld.config import CAMERA
 from lerobot_a0.metaworld.tasks import instruction
 
-CAMERA = "top"
 FPS = 80  # Meta-World's control rate (LeRobot's metaworld env)
 # Ways a person would put the same request; "{}" is LeRobot's description, first letter lowered.
 REWORDINGS = ("{}", "Please {}.", "Can you {}?", "I need you to {}.", "Robot, {}.")
