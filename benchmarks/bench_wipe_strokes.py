@@ -30,7 +30,7 @@ def noisy_ground_truth_episode(robot: str, seed: int, sigma: float, episode_leng
     """One episode planned from the ground-truth waypoints + N(0, sigma^2) pixels at every plan."""
     import torch
 
-    from lerobot_a0.benchmarks.tabletop.evaluation import observation_batch
+    from lerobot_a0.benchmarks.observations import observation_batch
     from lerobot_a0.planner import make_planner
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ground_truth_waypoints
@@ -61,7 +61,7 @@ def first_frame_errors(checkpoint: str, scenes: int, eval_seed: int) -> dict:
     """Per-waypoint errors (px of the env frame) of the pointer and of the sampled waypoints."""
     import torch
 
-    from lerobot_a0.benchmarks.tabletop.evaluation import observation_batch
+    from lerobot_a0.benchmarks.observations import observation_batch
     from lerobot_a0.checkpoints import load_checkpoint
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ground_truth_waypoints

@@ -53,7 +53,7 @@ def test_mocap_actions_integrate_to_every_keyframe_within_the_action_limits():
     start = np.array([0.0, 0.6, 0.2])
     # As the planner lays them out: above the contact, at it, the grip there, then the path.
     keyframes = np.array([[0.1, 0.7, 0.15], [0.1, 0.7, 0.05], [0.1, 0.7, 0.05], [-0.05, 0.8, 0.05]])
-    actions = mocap_actions(start, keyframes, [OPEN, OPEN, CLOSED, CLOSED], motion, grip_index=2)
+    actions = mocap_actions(start, keyframes, [OPEN, OPEN, CLOSED, CLOSED], motion)
     assert actions.shape == (200, 4) and np.abs(actions[:, :3]).max() <= motion.max_step / motion.action_scale
     mocap = start + np.cumsum(actions[:, :3] * motion.action_scale, axis=0)
     for keyframe in keyframes:  # every keyframe is passed exactly
@@ -76,7 +76,7 @@ def _flat_table_view(size=96, height=1.0):
 
 def test_the_planner_lifts_the_contact_and_pushes_along_the_path_at_its_height():
     depth, intrinsics, camera_to_world = _flat_table_view()
-    planner = make_planner("mocap_gripper", motion={"episode_steps": 300})
+    planner = make_planner("mocap_gripper", motion={"episode_steps": 300, "replan": False})
     waypoints = torch.tensor([[[0.5, 0.5], [0.6, 0.5], [0.7, 0.5], [0.7, 0.6], [0.7, 0.6]]])
     observation = {
         DEPTH: torch.tensor(depth)[None],
@@ -96,12 +96,57 @@ def test_the_planner_lifts_the_contact_and_pushes_along_the_path_at_its_height()
     # (u, v) = (0.7, 0.5): pixel x = 67.2, (67.2 - 47.5) / 48 m to the side at 1 m.
     np.testing.assert_allclose(plan.path[1, :2], [0.4104, 0.6896], atol=1e-3)
     hand = np.array([0.0, 0.6, 0.2]) + np.cumsum(actions[0, :, :3].numpy() * 0.01, axis=0)
-    # The hand ends push_through past the last waypoint along the last move (here -y in the world),
-    # held inside the Sawyer's mocap box (z >= 0.05 m).
+    # The fingers meet the contact from behind: standoff back along the first move (+x in the world),
+    # and end push_through past the last waypoint along the last move (-y), held inside the Sawyer's
+    # mocap box (z >= 0.05 m).
     motion = MocapMotion()
-    pushed = plan.path[-1] + [0.0, -motion.push_through, motion.tcp_below_hand]
+    behind = np.array([-motion.standoff, 0.0, 0.0])
+    np.testing.assert_allclose(
+        plan.keyframes[1], np.maximum(plan.contact + behind + [0, 0, 0.045], motion.workspace_low), atol=1e-6
+    )
+    pushed = plan.path[-1] + behind + [0.0, -motion.push_through, motion.tcp_below_hand]
     expected = np.maximum(pushed, motion.workspace_low)
     np.testing.assert_allclose(hand[-1], expected, atol=1e-6)
+
+
+def test_a_replanning_chunk_lets_go_and_ends_at_the_park_pose():
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    planner = make_planner("mocap_gripper")  # replan is the default
+    plan = planner.plan_episode(
+        np.full((5, 2), 0.5), depth, intrinsics, camera_to_world, [0.0, 0.6, 0.2], "Pick and place a puck"
+    )
+    motion = planner.motion
+    hand = np.array([0.0, 0.6, 0.2]) + np.cumsum(plan.actions[:, :3] * motion.action_scale, axis=0)
+    np.testing.assert_allclose(hand[-1], motion.park, atol=1e-9)
+    assert len(plan.actions) < motion.episode_steps and plan.actions[-1, 3] == OPEN
+    released = int(np.nonzero(plan.actions[:, 3] == CLOSED)[0][-1]) + 1
+    assert (plan.actions[released : released + motion.grip_steps, :3] == 0).all()  # let go, then rise
+    assert plan.actions[released + motion.grip_steps, 2] > 0
+
+
+def test_a_contact_on_a_depth_hole_holds_with_its_reason_or_raises():
+    from lerobot_a0.planner.geometry import DepthLookupError
+
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    depth[:, :48] = np.inf  # the left half of the view is sky
+    observation = {
+        DEPTH: torch.tensor(depth)[None].repeat(2, 1, 1),
+        CAMERA_INTRINSICS: torch.tensor(intrinsics.ravel())[None].repeat(2, 1),
+        CAMERA_EXTRINSICS: torch.tensor(camera_to_world.ravel())[None].repeat(2, 1),
+        STATE: torch.tensor([[0.0, 0.6, 0.2, 1.0]]).repeat(2, 1),
+        TASK: ["Push the puck", "Push the puck"],
+    }
+    waypoints = torch.tensor([[[0.1, 0.5]] * 5, [[0.8, 0.5], [0.9, 0.5], [0.9, 0.6], [0.9, 0.7], [0.9, 0.7]]])
+    with pytest.raises(DepthLookupError, match="no valid depth"):
+        make_planner("mocap_gripper").plan(waypoints, observation)
+    planner = make_planner("mocap_gripper", on_failure="hold")
+    actions = planner.plan(waypoints, observation)
+    assert planner.last_plans[0] is None and "no valid depth" in planner.last_failures[0]
+    assert planner.last_failures[1] is None and planner.last_plans[1] is not None
+    assert actions.shape == (2, len(planner.last_plans[1].actions), 4)
+    assert (actions[0, :, :3] == 0).all()  # the first holds still the whole chunk
+    with pytest.raises(ValueError, match="on_failure must be one of"):
+        make_planner("mocap_gripper", on_failure="skip")
 
 
 def test_grasp_words_close_the_fingers_on_the_contact_and_the_errors_name_the_problem():
@@ -110,7 +155,7 @@ def test_grasp_words_close_the_fingers_on_the_contact_and_the_errors_name_the_pr
     plan = planner.plan_episode(
         np.full((5, 2), 0.5), depth, intrinsics, camera_to_world, [0.0, 0.6, 0.2], "Pick and place a puck"
     )
-    assert plan.interaction == "grasp" and plan.actions[0, 3] == OPEN and plan.actions[-1, 3] == CLOSED
+    assert plan.interaction == "grasp" and plan.actions[0, 3] == OPEN and plan.grips[2:-4] == [CLOSED] * 5
     assert plan.contact[2] == pytest.approx(-MocapMotion().grasp_depth, abs=1e-6)
     with pytest.raises(KeyError, match=r"needs \['observation.depth'\]"):
         planner.plan(

@@ -126,5 +126,12 @@ def test_every_column_runs_end_to_end_on_one_task_and_resumes(tmp_path):
     assert written["gifs"]["oracle"] == {"easy": "gifs/oracle/easy.gif"}
     assert (settings.work_dir / "gifs" / "oracle" / "easy.gif").stat().st_size > 1000
     state = json.loads((settings.work_dir / "state.json").read_text())
-    assert {"scenes", "train_a0", "eval_oracle_easy", "eval_a0_easy"} <= set(state)
+    assert {"scenes", "train_a0", "eval_oracle_easy", "eval_a0_easy", "failures_a0"} <= set(state)
+    failed = sorted(
+        seed for seed, success in written["episodes"]["a0"]["door-close-v3"].items() if not success
+    )
+    reasons = written["failure_reasons"].get("a0", {}).get("door-close-v3", {})
+    assert sorted(reasons) == failed and all(
+        isinstance(reason, str) and reason for reason in reasons.values()
+    )
     assert run(settings, tmp_path / "metaworld.json") == results  # every stage done: nothing reruns

@@ -41,7 +41,7 @@ def test_the_env_gives_rgbd_state_and_calibration_in_lerobots_image_convention(p
     assert observation[ENV_CAMERA_INTRINSICS].shape == (9,) and observation[ENV_CAMERA_EXTRINSICS].shape == (
         16,
     )
-    assert info == {"is_success": False}
+    assert info["is_success"] is False and info["park_steps"] == push_env.park_steps > 0
     sawyer = push_env.sawyer
     np.testing.assert_allclose(observation[ENV_STATE][:3], sawyer.get_endeff_pos(), atol=1e-6)
     # The puck projects onto itself in the (turned) segmentation, and depth there is its surface.
@@ -89,3 +89,48 @@ def test_expert_labels_land_on_the_object_and_leave_the_scene_as_it_was(push_env
     goal_pixel, _ = project(sawyer._target_pos[None], intrinsics, camera_to_world)
     assert np.linalg.norm(waypoints[-1] * SIZE - goal_pixel[0]) < 0.08 * SIZE  # the path ends at the goal
     assert np.linalg.norm(waypoints[-1] - waypoints[0]) > 0.1  # and it goes somewhere
+
+
+def test_the_first_frame_is_taken_with_the_hand_parked_and_the_parking_counts_against_the_episode(push_env):
+    from lerobot_a0.metaworld.env import PARK
+
+    observation, info = push_env.reset(seed=1003)
+    assert np.linalg.norm(push_env.sawyer.data.body("hand").xpos - PARK) < 0.01 and push_env.hand_parked()
+    assert push_env.sawyer.curr_path_length == info["park_steps"]
+    np.testing.assert_allclose(observation[ENV_STATE][:3], push_env.sawyer.get_endeff_pos(), atol=1e-6)
+    assert observation[ENV_STATE][3] > 0.9  # parked with the fingers open
+    # LeRobot's reset state is kept: the hand started at Meta-World's own start pose, the puck as now.
+    start = push_env.start_state.physics
+    push_env.start_state.restore(push_env.sawyer)
+    np.testing.assert_allclose(push_env.sawyer.data.mocap_pos[0], push_env.sawyer.hand_init_pos, atol=1e-6)
+    assert push_env.sawyer.curr_path_length == 0
+    np.testing.assert_array_equal(push_env.start_state.physics, start)
+
+
+def test_the_oracle_relabels_the_frame_at_which_the_hand_comes_back_to_the_park_pose():
+    from lerobot_a0.data.contract import ENV_ORACLE_WAYPOINTS
+    from lerobot_a0.metaworld.env import PARK, A0MetaworldEnv
+    from lerobot_a0.metaworld.labels import ExpertWaypoints
+
+    env = ExpertWaypoints(A0MetaworldEnv("push-v3", observation_size=SIZE))
+    try:
+        observation, info = env.reset(seed=1004)
+        first = observation[ENV_ORACLE_WAYPOINTS].copy()
+        assert info["expert_success"]
+        # Push the puck aside by hand-written moves, then come back: the labels follow the puck.
+        sawyer = env.unwrapped.sawyer
+        puck = sawyer._get_pos_objects().copy()
+        start = observation[ENV_STATE][:3].astype(np.float64)
+        lift = np.array([0.0, 0.0, MocapMotion().tcp_below_hand])
+        keyframes = np.array([puck + [0.08, 0, 0.1], puck + [0.08, 0, 0.01], puck + [-0.04, 0, 0.01]]) + lift
+        keyframes = np.vstack([keyframes, keyframes[-1] + [0, 0, 0.1], PARK])
+        moves = mocap_actions(start, keyframes, [1.0] * len(keyframes), MocapMotion(), hold=False)
+        for action in moves:
+            observation, _, terminated, truncated, _ = env.step(action.astype(np.float32))
+            assert not (terminated or truncated)
+        assert np.linalg.norm(sawyer._get_pos_objects()[:2] - puck[:2]) > 0.03  # the puck moved
+        assert env.unwrapped.hand_parked()
+        assert np.linalg.norm(observation[ENV_ORACLE_WAYPOINTS][0] - first[0]) > 0.02
+        assert env.last_track.success  # the expert's labels from where the puck is now
+    finally:
+        env.close()

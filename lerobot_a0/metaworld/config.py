@@ -45,12 +45,14 @@ class A0MetaworldEnvConfig(EnvConfig):
     """Meta-World tasks (LeRobot's ``metaworld`` env) with depth and camera calibration.
 
     ``observation_size``: the side of the square RGB-D observation (LeRobot's own is 480; 224 costs
-    a quarter of the rendering and is what A0 reads)."""
+    a quarter of the rendering and is what A0 reads). ``park_hand``: the first observation is taken
+    with the hand parked out of the objects' way (`A0MetaworldEnv`; its steps count against the 500)."""
 
     task: str | None = "push-v3"
     fps: int = 80
     episode_length: int = 500  # Meta-World's max_path_length (LeRobot's env ends episodes there)
     observation_size: int = 224
+    park_hand: bool = True
     render_mode: str = "rgb_array"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
@@ -73,7 +75,11 @@ class A0MetaworldEnvConfig(EnvConfig):
 
     @property
     def gym_kwargs(self) -> dict:
-        return {"observation_size": self.observation_size, "render_mode": self.render_mode}
+        return {
+            "observation_size": self.observation_size,
+            "park_hand": self.park_hand,
+            "render_mode": self.render_mode,
+        }
 
     def make_env(self, task: str) -> gym.Env:
         from .env import A0MetaworldEnv

@@ -24,9 +24,10 @@ from lerobot_a0.camera import pixels_to_uv, project
 from lerobot_a0.data.contract import DEFAULT_NUM_WAYPOINTS, ENV_ORACLE_WAYPOINTS
 from lerobot_a0.sim.experts import path_waypoints
 
+from .state import SavedState, put_robot_back
+
 MAX_EXPERT_STEPS = 300  # the experts succeed in 82 steps on average (FACTS), 300 leaves room
 STEPS_AFTER_SUCCESS = 5  # the object settles a little after the success check first passes
-_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 @dataclass
@@ -48,26 +49,6 @@ class ExpertTrack:
         if contact is None:  # nothing moved: the task is where the TCP ends
             return np.repeat(self.tcp[-1:], num_waypoints, axis=0)
         return path_waypoints(self.tcp[contact], self.tcp[contact + 1 :], num_waypoints)
-
-
-class _SavedState:
-    """The physics state and the env's own bookkeeping, to put back after a look-ahead."""
-
-    def __init__(self, sawyer):
-        model, data = sawyer.model, sawyer.data
-        self.physics = np.empty(mujoco.mj_stateSize(model, _STATE))
-        mujoco.mj_getState(model, data, self.physics, _STATE)
-        self.attributes = {
-            name: value.copy() if isinstance(value, np.ndarray) else value
-            for name, value in vars(sawyer).items()
-            if isinstance(value, np.ndarray | bool | int | float)
-        }
-
-    def restore(self, sawyer) -> None:
-        mujoco.mj_setState(sawyer.model, sawyer.data, self.physics, _STATE)
-        mujoco.mj_forward(sawyer.model, sawyer.data)
-        for name, value in self.attributes.items():
-            setattr(sawyer, name, value.copy() if isinstance(value, np.ndarray) else value)
 
 
 def _subtree(model, root: int) -> set[int]:
@@ -98,11 +79,20 @@ class _GripperContacts:
         )
 
 
-def expert_track(env, max_steps: int = MAX_EXPERT_STEPS) -> ExpertTrack:
-    """Roll the task's expert out from ``env``'s current state (an `A0MetaworldEnv` after reset) and
-    put the state back; nothing is rendered."""
+def expert_track(env, max_steps: int = MAX_EXPERT_STEPS, from_start: bool = True) -> ExpertTrack:
+    """Roll the task's expert out and put the current state back; nothing is rendered.
+
+    ``from_start``: from the episode's start (``env.start_state``: LeRobot's reset, before the hand
+    was parked, the pose the experts were written for); the camera does not move, so the track
+    projects into any frame taken before the objects were touched. Otherwise from the objects as they
+    are now, with the robot put back at its start pose (from the park pose some experts fail)."""
     sawyer = env.sawyer
-    saved = _SavedState(sawyer)
+    saved = SavedState(sawyer)
+    if env.start_state is not None:
+        if from_start:
+            env.start_state.restore(sawyer)
+        else:
+            put_robot_back(sawyer, env.start_state)
     mujoco.mj_forward(sawyer.model, sawyer.data)  # a reset leaves body positions stale until then
     observation = sawyer._get_obs()
     contacts = _GripperContacts(sawyer.model)
@@ -123,9 +113,12 @@ def expert_track(env, max_steps: int = MAX_EXPERT_STEPS) -> ExpertTrack:
     return ExpertTrack(np.array(tcp), np.array(touching), success_step is not None, success_step)
 
 
-def expert_waypoints(env, num_waypoints: int = DEFAULT_NUM_WAYPOINTS) -> tuple[np.ndarray, ExpertTrack]:
-    """(T, 2) float32 normalised waypoints of ``env``'s current frame and the track they came from."""
-    track = expert_track(env)
+def expert_waypoints(
+    env, num_waypoints: int = DEFAULT_NUM_WAYPOINTS, from_start: bool = True
+) -> tuple[np.ndarray, ExpertTrack]:
+    """(T, 2) float32 normalised waypoints of ``env``'s current frame and the track they came from
+    (``from_start``: see `expert_track`)."""
+    track = expert_track(env, from_start=from_start)
     intrinsics, camera_to_world = env.calibration()
     pixels, _ = project(track.world_waypoints(num_waypoints), intrinsics, camera_to_world)
     size = env.observation_size
@@ -133,8 +126,9 @@ def expert_waypoints(env, num_waypoints: int = DEFAULT_NUM_WAYPOINTS) -> tuple[n
 
 
 class ExpertWaypoints(gym.Wrapper):
-    """Adds ``oracle_waypoints`` (T, 2): the expert's waypoints of the episode's first frame, kept for
-    the whole episode (the waypoints A0 predicts from that frame; a replan reuses them)."""
+    """Adds ``oracle_waypoints`` (T, 2): the expert's waypoints of the episode's first frame, and again
+    of the frame at which the hand comes back to the park pose (where a replanning planner looks
+    again), from the state there: the waypoints A0 predicts from those frames."""
 
     def __init__(self, env: gym.Env, num_waypoints: int = DEFAULT_NUM_WAYPOINTS):
         super().__init__(env)
@@ -146,14 +140,22 @@ class ExpertWaypoints(gym.Wrapper):
             }
         )
         self._waypoints: np.ndarray | None = None
+        self._parked = False
         self.last_track: ExpertTrack | None = None
 
     def reset(self, **kwargs):
         observation, info = self.env.reset(**kwargs)
         self._waypoints, self.last_track = expert_waypoints(self.env.unwrapped, self.num_waypoints)
+        self._parked = self.env.unwrapped.hand_parked()
         info["expert_success"] = self.last_track.success
         return {**observation, ENV_ORACLE_WAYPOINTS: self._waypoints}, info
 
     def step(self, action):
         observation, reward, terminated, truncated, info = self.env.step(action)
+        parked = self.env.unwrapped.hand_parked()
+        if parked and not self._parked and not (terminated or truncated):  # back to look again
+            self._waypoints, self.last_track = expert_waypoints(
+                self.env.unwrapped, self.num_waypoints, from_start=False
+            )
+        self._parked = parked
         return {**observation, ENV_ORACLE_WAYPOINTS: self._waypoints}, reward, terminated, truncated, info

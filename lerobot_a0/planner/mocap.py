@@ -9,9 +9,12 @@ to catch up. The mocap never overshoots, so the hand converges instead of oscill
 proportional law on the observed hand position does: it lags the mocap).
 
 Keyframes (hand positions, world): above the contact, at the contact, the grip (``grasp``: the
-fingers close there; ``push``: they stay closed from the start), the post-contact waypoints, then
-the hand holds until the chunk is ``episode_steps`` long. Targets outside ``workspace`` are
-clipped to it, as the env clips its mocap.
+fingers close there; ``push``: they stay closed from the start), the post-contact waypoints. Then,
+with ``replan`` (the default), the fingers open, the hand rises and goes back to ``park``, and the
+chunk ends: a policy that finds its queue empty looks at the scene again from the pose its first
+picture was taken at, and tries again if the episode is not over. Without it the hand holds until
+the chunk is ``episode_steps`` long. Targets outside ``workspace`` are clipped to it, as the env
+clips its mocap.
 """
 
 from __future__ import annotations
@@ -38,6 +41,10 @@ _GRASP_WORDS = re.compile(r"\b(pick|grasp|place|dunk|insert|hammer|unplug|lift|c
 # the point of its camera ray above or below the contact, not a point at the contact's height.
 _VERTICAL_WORDS = re.compile(r"\b(top|down|up)\b", re.IGNORECASE)
 INTERACTIONS = ("auto", "grasp", "push")
+ON_FAILURE = ("raise", "hold")
+# Where a Sawyer hand waits for the camera: high on the robot's left, clear of every Meta-World task's
+# objects (the a0_metaworld env parks it there before its first observation).
+SAWYER_PARK = (-0.45, 0.45, 0.30)
 
 
 @dataclass(frozen=True)
@@ -48,12 +55,16 @@ class MocapMotion:
     grasp_depth: float = 0.015  # below the lifted surface point: the fingers close around, not above
     clearance: float = 0.08  # of carried waypoints above their target (`resolve_heights`)
     # A push aims this far past its last waypoint: the welded hand stops short of its mocap under load.
-    push_through: float = 0.02
+    push_through: float = 0.06
+    # A push's fingers meet the contact from behind: the TCP stands this far back along the push.
+    standoff: float = 0.02
     max_step: float = 0.008  # mocap motion per step (Meta-World allows 0.01)
     settle_steps: int = 4
     grip_steps: int = 15
     action_scale: float = 0.01  # metres of mocap motion per unit of action (Meta-World's 1/100)
-    episode_steps: int = 500  # Meta-World's max_path_length: one attempt per episode
+    episode_steps: int = 500  # Meta-World's max_path_length (the hold without ``replan``)
+    replan: bool = True  # end each attempt back at ``park``, so the policy looks again
+    park: tuple[float, float, float] = SAWYER_PARK
     tcp_below_hand: float = 0.045  # Sawyer: the fingertips' centre below the hand body (measured)
     workspace_low: tuple[float, float, float] = (-0.5, 0.40, 0.05)  # SawyerXYZEnv's mocap box
     workspace_high: tuple[float, float, float] = (0.5, 1.0, 0.5)
@@ -81,13 +92,24 @@ class MocapGripperPlanner(Planner):
             along the path), or "auto" (grasp for pick/place/insert-like instructions, else push).
         height_chooser: as `ActionExecutionPlanner`'s ("rule", a level name or a `HeightChooser`).
         motion: a `MocapMotion` or a dict of its fields.
+        on_failure: when a contact points where the depth map has nothing (the sky, a hole): "raise"
+            the `DepthLookupError`, or "hold" (log it, keep it in ``last_failures``, hold the hand for
+            ``motion.settle_steps`` steps and end the chunk) so that an evaluation scores the episode
+            instead of stopping.
     """
 
     def __init__(
-        self, interaction: str = "auto", height_chooser="rule", motion: MocapMotion | dict | None = None
+        self,
+        interaction: str = "auto",
+        height_chooser="rule",
+        motion: MocapMotion | dict | None = None,
+        on_failure: str = "raise",
     ):
         if interaction not in INTERACTIONS:
             raise ValueError(f"interaction must be one of {INTERACTIONS}, got {interaction!r}.")
+        if on_failure not in ON_FAILURE:
+            raise ValueError(f"on_failure must be one of {ON_FAILURE}, got {on_failure!r}.")
+        self.on_failure = on_failure
         self.interaction = interaction
         self.height_chooser = make_height_chooser(height_chooser)
         self.motion = MocapMotion(**motion) if isinstance(motion, dict) else (motion or MocapMotion())
@@ -96,13 +118,14 @@ class MocapGripperPlanner(Planner):
                 f"max_step must be in (0, action_scale = {self.motion.action_scale}] m: an action is clipped "
                 f"to [-1, 1], got {self.motion.max_step}."
             )
-        self.last_plans: list[MocapPlan] = []
+        self.last_plans: list[MocapPlan | None] = []
+        self.last_failures: list[str | None] = []
 
     def action_dim(self, num_waypoints: int) -> int:
         return 4
 
     def reset(self) -> None:
-        self.last_plans = []
+        self.last_plans, self.last_failures = [], []
 
     def interaction_for(self, instruction: str) -> str:
         if self.interaction != "auto":
@@ -121,21 +144,32 @@ class MocapGripperPlanner(Planner):
         if batch.ndim != 3 or batch.shape[-1] != 2:
             raise ValueError(f"waypoints must have shape (B, T, 2), got {tuple(batch.shape)}.")
         instructions = batch_instructions(observation, len(batch))
-        self.last_plans = [
-            self.plan_episode(
-                batch[b],
-                as_float64(observation[DEPTH][b]).squeeze(),
-                as_float64(observation[CAMERA_INTRINSICS][b]),
-                as_float64(observation[CAMERA_EXTRINSICS][b]),
-                as_float64(observation[STATE][b])[:3],
-                instructions[b],
-            )
-            for b in range(len(batch))
-        ]
+        self.last_plans, self.last_failures, chunks = [], [], []
+        for b in range(len(batch)):
+            try:
+                plan = self.plan_episode(
+                    batch[b],
+                    as_float64(observation[DEPTH][b]).squeeze(),
+                    as_float64(observation[CAMERA_INTRINSICS][b]),
+                    as_float64(observation[CAMERA_EXTRINSICS][b]),
+                    as_float64(observation[STATE][b])[:3],
+                    instructions[b],
+                )
+            except DepthLookupError as err:
+                if self.on_failure == "raise":
+                    raise
+                logger.warning("mocap_gripper: batch element %d holds its pose: %s", b, err)
+                plan, failure = None, str(err)
+                chunks.append(np.zeros((self.motion.settle_steps, 4)))
+            else:
+                failure = None
+                chunks.append(plan.actions)
+            self.last_plans.append(plan)
+            self.last_failures.append(failure)
+        length = max(len(c) for c in chunks)  # replanned chunks differ in length: pad with holds
+        padded = [np.vstack([c, np.repeat(_hold(c), length - len(c), axis=0)]) for c in chunks]
         device = waypoints.device if isinstance(waypoints, torch.Tensor) else "cpu"
-        return torch.as_tensor(
-            np.stack([p.actions for p in self.last_plans]), dtype=torch.float32, device=device
-        )
+        return torch.as_tensor(np.stack(padded), dtype=torch.float32, device=device)
 
     # ------------------------------------------------------------------ one episode
     def plan_episode(
@@ -159,7 +193,11 @@ class MocapGripperPlanner(Planner):
         )
         keyframes, grips = self._keyframes(contact, path, interaction)
         actions = mocap_actions(
-            np.asarray(hand, dtype=np.float64), keyframes, grips, self.motion, grip_index=2
+            np.asarray(hand, dtype=np.float64),
+            keyframes,
+            grips,
+            self.motion,
+            hold=not self.motion.replan,
         )
         return MocapPlan(actions, interaction, contact, path, levels, keyframes, grips)
 
@@ -196,9 +234,15 @@ class MocapGripperPlanner(Planner):
         carry = CLOSED
         first = OPEN if interaction == "grasp" else CLOSED
         if interaction == "push" and len(path):
-            path = _pushed_through(contact, path, self.motion.push_through)
+            back = -self.motion.standoff * _first_direction(contact, path)
+            contact, path = contact + back, _pushed_through(contact, path, self.motion.push_through) + back
+            approach = contact + [0.0, 0.0, self.motion.approach_height]
         targets = [approach + lift, contact + lift, contact + lift, *(p + lift for p in path)]
         grips = [first, first, carry, *([carry] * len(path))]
+        if self.motion.replan:  # let go, rise clear of what was moved, and wait at the park pose
+            park = np.array(self.motion.park)  # held there like a grip, so the next picture sees it still
+            targets += [targets[-1], targets[-1] + [0.0, 0.0, self.motion.approach_height], park, park]
+            grips += [OPEN] * 4
         low, high = np.array(self.motion.workspace_low), np.array(self.motion.workspace_high)
         targets = np.array(targets)
         clipped = np.clip(targets, low, high)
@@ -212,13 +256,14 @@ def mocap_actions(
     keyframes: np.ndarray,
     grips: list[float],
     motion: MocapMotion,
-    grip_index: int | None = None,
+    hold: bool = True,
 ) -> np.ndarray:
     """Actions (n, 4) that move a mocap from ``start`` through ``keyframes`` (M, 3) in straight segments
-    of at most ``motion.max_step`` per step, then hold to ``motion.episode_steps``.
+    of at most ``motion.max_step`` per step, then (``hold``) hold to ``motion.episode_steps``.
 
     The gripper action of a segment is its ``grips`` entry. After each segment the hand gets
-    ``settle_steps`` to catch up; at keyframe ``grip_index`` it holds ``grip_steps`` for the grip."""
+    ``settle_steps`` to catch up; a keyframe that repeats the one before is a grip: the hand holds
+    still for ``grip_steps`` while the fingers close or open."""
     rows, mocap = [], np.asarray(start, dtype=np.float64).copy()
     for index, (target, grip) in enumerate(zip(keyframes, grips, strict=True)):
         distance = float(np.linalg.norm(target - mocap))
@@ -226,12 +271,27 @@ def mocap_actions(
         if steps:
             rows += [[*((target - mocap) / steps / motion.action_scale), grip]] * steps
         mocap = np.asarray(target, dtype=np.float64).copy()
-        if index == grip_index:  # the fingers close (or stay closed) on the contact
+        if index and not steps:  # the fingers close (or open) with the hand still
             rows += [[0.0, 0.0, 0.0, grip]] * motion.grip_steps
         elif steps:
             rows += [[0.0, 0.0, 0.0, grip]] * motion.settle_steps
-    rows += [[0.0, 0.0, 0.0, grips[-1]]] * max(motion.episode_steps - len(rows), 0)
+    if hold:
+        rows += [[0.0, 0.0, 0.0, grips[-1]]] * max(motion.episode_steps - len(rows), 0)
     return np.array(rows, dtype=np.float64).reshape(-1, 4)
+
+
+def _hold(chunk: np.ndarray) -> np.ndarray:
+    """(1, 4): no motion, the gripper as the chunk leaves it."""
+    return np.array([[0.0, 0.0, 0.0, chunk[-1, 3]]])
+
+
+def _first_direction(contact: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """The unit direction from ``contact`` to the first point of ``path`` that moved (0 if none)."""
+    for point in path:
+        step = point - contact
+        if np.linalg.norm(step) > 1e-3:
+            return step / np.linalg.norm(step)
+    return np.zeros(3)
 
 
 def _pushed_through(contact: np.ndarray, path: np.ndarray, distance: float) -> np.ndarray:

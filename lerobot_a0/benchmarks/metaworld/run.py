@@ -39,6 +39,7 @@ logger = logging.getLogger(__name__)
 
 CONFIGS = Path(__file__).resolve().parents[3] / "configs"
 COLUMNS = ("oracle", "a0")
+SAVE_EVERY = 500  # training steps between checkpoints: an interrupted run resumes from the last
 # SmolVLA paper (arXiv 2506.01844), Table 2: MT50 success (%), trained on demonstrations with actions.
 PUBLISHED = {
     "Diffusion Policy": {"easy": 23.1, "medium": 10.7, "hard": 1.9, "very_hard": 6.1, "mt50": 10.5},
@@ -104,7 +105,7 @@ def train_a0_stage(settings: Settings, scenes: dict) -> dict:
         ],
         settings.steps,
         batch_size=settings.batch_size,
-        save_freq=settings.steps,
+        save_freq=SAVE_EVERY,
         log=settings.log("train_a0"),
     )
 
@@ -125,6 +126,7 @@ def evaluate_column(settings: Settings, column: str, checkpoint: str | None, gro
             executable("lerobot-eval"),
             *policy,
             "--policy.planner=mocap_gripper",
+            '--policy.planner_kwargs={"on_failure": "hold"}',  # a contact on the sky fails its episode
             f"--env.task={tasks}",
             f"--env.observation_size={settings.observation_size}",
             f"--eval.n_episodes={settings.episodes}",
@@ -155,6 +157,19 @@ def per_task_successes(info: dict, tasks: str, eval_seed: int) -> dict[str, dict
     }
 
 
+def failures_stage(settings: Settings, done: dict) -> dict:
+    """The reason of every failed A0 episode (`failures.explain_failures`)."""
+    from lerobot_a0.benchmarks.metaworld.failures import explain_failures
+
+    oracle = column_episodes(settings, done, "oracle") if "oracle" in settings.columns else None
+    return explain_failures(
+        done["train_a0"]["checkpoint"],
+        column_episodes(settings, done, "a0"),
+        oracle,
+        settings.observation_size,
+    )
+
+
 # ------------------------------------------------------------------------------------------ results
 def group_rates(rates: dict[str, float], settings: Settings) -> dict[str, float | None]:
     """Each group's mean over its tasks that were run, and MT50's over all of them."""
@@ -183,6 +198,7 @@ def build_results(settings: Settings, results: dict) -> dict:
         for column in settings.columns
     }
     training = results.get("train_a0") or {}
+    reasons = results.get("failures_a0") or {}
     return {
         "columns": columns,
         "groups": {column: group_rates(rates, settings) for column, rates in columns.items()},
@@ -190,6 +206,8 @@ def build_results(settings: Settings, results: dict) -> dict:
         "published": {name: {g: v / 100 for g, v in row.items()} for name, row in PUBLISHED.items()},
         "episodes_per_task": settings.episodes,
         "eval_seeds": [settings.eval_seed, settings.eval_seed + settings.episodes - 1],
+        "failure_reasons": {"a0": reasons} if reasons else {},
+        "failure_kinds": {"a0": failure_kinds(reasons)} if reasons else {},
         "train_budget_s": {"a0": training.get("seconds")} if training else {},
         "loss_curve": {"a0": training.get("loss_curve")} if training else {},
         "settings": {
@@ -203,6 +221,17 @@ def build_results(settings: Settings, results: dict) -> dict:
             "columns": list(settings.columns),
         },
     }
+
+
+def failure_kinds(reasons: dict[str, dict[str, str]]) -> dict[str, int]:
+    """How many failed episodes each kind of reason explains, most first."""
+    from lerobot_a0.benchmarks.metaworld.failures import reason_kind
+
+    counts: dict[str, int] = {}
+    for seeds in reasons.values():
+        for reason in seeds.values():
+            counts[reason_kind(reason)] = counts.get(reason_kind(reason), 0) + 1
+    return dict(sorted(counts.items(), key=lambda item: -item[1]))
 
 
 def results_table(results: dict) -> str:
@@ -241,6 +270,8 @@ def run(settings: Settings, results_path: Path) -> dict:
                     ),
                 )
             )
+    if "a0" in settings.columns:
+        stages.append(Stage("failures_a0", lambda done: failures_stage(settings, done)))
     results = build_results(settings, run_stages(stages, state, "Meta-World"))
     results["gifs"] = {column: column_gifs(settings, column, results) for column in settings.columns}
     write_results(results, results_path, results_table(results))

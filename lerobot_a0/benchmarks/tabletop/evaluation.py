@@ -1,6 +1,5 @@
 """Measuring a column: ``lerobot-eval`` of one (column, robot, task) cell on held-out seeds, and A0's
-first-frame grounding; `observation_batch` gives a policy an env observation in process as
-``lerobot-eval`` does."""
+first-frame grounding."""
 
 from __future__ import annotations
 
@@ -81,18 +80,3 @@ def measure_grounding(settings: Settings, checkpoint: str) -> dict:
         for s in grounding_scenes(task, range(start, start + settings.grounding_scenes))
     ]
     return grounding_report(scenes, predict_first_waypoints(policy, scenes))
-
-
-def observation_batch(observation: dict, task_description: str) -> dict:
-    """An env observation as a policy's batch of one, as ``lerobot-eval`` gives it from a vector env."""
-    from lerobot.envs.utils import preprocess_observation
-
-    batch = preprocess_observation(_batch_of_one(observation))
-    batch["task"] = [task_description]
-    return batch
-
-
-def _batch_of_one(observation: dict) -> dict:
-    return {
-        k: _batch_of_one(v) if isinstance(v, dict) else np.asarray(v)[None] for k, v in observation.items()
-    }

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_a0.benchmarks.tabletop.evaluation import observation_batch
+from lerobot_a0.benchmarks.observations import observation_batch
 from lerobot_a0.benchmarks.tabletop.settings import Settings
 from lerobot_a0.files import write_atomically
 

@@ -1,0 +1,133 @@
+"""Meta-World: the oracle column in minutes, for developing the planner.
+
+The same episodes as ``lerobot-eval --env.type=a0_metaworld_oracle --policy.type=a0_oracle
+--policy.planner=mocap_gripper`` (reset, parked hand, the expert's waypoints, plan, replan at the park
+pose with the expert's waypoints of that frame), but only the planning frames are rendered: a
+failing episode costs ~1 s instead of ~20 s. Use seeds that no reported table uses (the default
+200000+), so that tuning the planner here does not tune it on the evaluation's seeds.
+
+    python benchmarks/bench_metaworld_oracle.py --tasks mt50 --seeds 200000 200001 200002
+
+Writes benchmarks/results/metaworld_oracle_sweep.json (or --output).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def oracle_episode(task: str, seed: int, planner) -> dict:
+    """One episode; its success, the steps it took and its planning attempts."""
+    from lerobot_a0.data.contract import (
+        ENV_CAMERA_EXTRINSICS,
+        ENV_CAMERA_INTRINSICS,
+        ENV_DEPTH,
+        ENV_ORACLE_WAYPOINTS,
+        ENV_STATE,
+    )
+    from lerobot_a0.metaworld.env import A0MetaworldEnv
+    from lerobot_a0.metaworld.labels import ExpertWaypoints, expert_waypoints
+    from lerobot_a0.metaworld.tasks import instruction
+    from lerobot_a0.planner.geometry import DepthLookupError
+
+    env = ExpertWaypoints(A0MetaworldEnv(task))
+    try:
+        observation, _ = env.reset(seed=seed)
+        base = env.unwrapped
+        sawyer, waypoints = base.sawyer, observation[ENV_ORACLE_WAYPOINTS]
+        start = np.array(sawyer._get_pos_objects()[:3])
+        attempts, success, failure = 0, False, None
+        while sawyer.curr_path_length < sawyer.max_path_length and not success:
+            try:
+                plan = planner.plan_episode(
+                    waypoints,
+                    observation[ENV_DEPTH],
+                    observation[ENV_CAMERA_INTRINSICS],
+                    observation[ENV_CAMERA_EXTRINSICS],
+                    observation[ENV_STATE][:3],
+                    instruction(task),
+                )
+            except DepthLookupError as err:
+                failure = str(err)
+                break
+            attempts += 1
+            for action in plan.actions:  # the physics alone: no frame is rendered while it moves
+                _, _, _, truncated, info = sawyer.step(np.clip(action, -1.0, 1.0))
+                success = bool(info.get("success"))
+                if success or truncated:
+                    break
+            if not success and sawyer.curr_path_length < sawyer.max_path_length:
+                observation = base._format_raw_obs(sawyer._get_obs())
+                waypoints, _ = expert_waypoints(base, from_start=False)
+        moved = float(np.linalg.norm(np.array(sawyer._get_pos_objects()[:3]) - start))
+        return {
+            "success": success,
+            "steps": int(sawyer.curr_path_length),
+            "attempts": attempts,
+            "reason": "success" if success else failure_reason(failure, moved),
+        }
+    finally:
+        env.close()
+
+
+def failure_reason(planner_failure: str | None, moved: float) -> str:
+    """A failed oracle episode in words: no plan, the task's object left in place, or how far it moved."""
+    if planner_failure is not None:
+        return f"no plan: {planner_failure[:80]}"
+    return "object not moved" if moved < 0.005 else f"object moved {moved * 100:.0f} cm, goal not reached"
+
+
+def main() -> None:
+    from tqdm.auto import tqdm
+
+    from lerobot_a0.metaworld.tasks import resolve_tasks
+    from lerobot_a0.planner import make_planner
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--tasks", default="mt50", help="a task, a group, mt50, or a comma-separated list")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[200_000, 200_001, 200_002])
+    parser.add_argument(
+        "--motion", default="{}", help="MocapMotion fields as JSON, e.g. '{\"standoff\": 0.03}'"
+    )
+    parser.add_argument(
+        "--output", type=Path, default=ROOT / "benchmarks/results/metaworld_oracle_sweep.json"
+    )
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.WARNING)
+    planner = make_planner("mocap_gripper", motion=json.loads(args.motion))
+    tasks = resolve_tasks(args.tasks)
+    start, episodes = time.perf_counter(), {}
+    for _, task in tqdm(tasks, desc="oracle sweep", unit="task"):
+        episodes[task] = {str(seed): oracle_episode(task, seed, planner) for seed in args.seeds}
+        rate = np.mean([e["success"] for e in episodes[task].values()])
+        reasons = sorted({e["reason"] for e in episodes[task].values()} - {"success"})
+        print(f"{task:28s} {rate:4.0%}  {'; '.join(reasons)}", flush=True)
+    rates = {task: float(np.mean([e["success"] for e in runs.values()])) for task, runs in episodes.items()}
+    groups = {}
+    for group, task in tasks:
+        groups.setdefault(group, []).append(rates[task])
+    report = {
+        "seeds": args.seeds,
+        "motion": json.loads(args.motion),
+        "seconds": round(time.perf_counter() - start, 1),
+        "groups": {group: float(np.mean(values)) for group, values in groups.items()},
+        "mean": float(np.mean(list(rates.values()))),
+        "rates": rates,
+        "episodes": episodes,
+    }
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(report, indent=1) + "\n")
+    episodes_run = f"{len(rates)} tasks x {len(args.seeds)} seeds"
+    print(f"mean {report['mean']:.1%} over {episodes_run} in {report['seconds']} s")
+
+
+if __name__ == "__main__":
+    main()
