@@ -2,8 +2,7 @@
 
 import numpy as np
 
-from lerobot_a0.benchmarks.metaworld.failures import failure_reason, reason_kind
-from lerobot_a0.benchmarks.metaworld.run import failure_kinds
+from lerobot_a0.benchmarks.metaworld.failures import failure_kinds, failure_reason, reason_kind
 
 EXPERT = np.array([[0.5, 0.5], [0.55, 0.5], [0.6, 0.5], [0.65, 0.5], [0.7, 0.5]])
 

@@ -50,6 +50,17 @@ def as_float64(value) -> np.ndarray:
     return np.asarray(value, dtype=np.float64)
 
 
+def stack_chunks(chunks: list[np.ndarray], like, hold_row: Callable | None = None) -> torch.Tensor:
+    """Per-element action chunks (n_b, A) as one float32 batch (B, max n_b, A) on ``like``'s device
+    (cpu for an array). A shorter chunk is padded with ``hold_row(chunk)`` (1, A), the action that
+    keeps its end pose; by default its last row (absolute joint targets)."""
+    length = max(len(chunk) for chunk in chunks)
+    hold_row = hold_row or (lambda chunk: chunk[-1:])
+    padded = [np.concatenate([c, np.repeat(hold_row(c), length - len(c), axis=0)]) for c in chunks]
+    device = like.device if isinstance(like, torch.Tensor) else "cpu"
+    return torch.as_tensor(np.stack(padded), dtype=torch.float32, device=device)
+
+
 def batch_instructions(observation: dict, batch_size: int) -> list[str]:
     """One instruction per batch element from LeRobot's ``task`` (a string for all, or one each);
     "" where there is none."""

@@ -28,7 +28,7 @@ import torch
 from lerobot_a0.camera import uv_to_pixels
 from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE
 
-from .base import Planner, as_float64, batch_instructions, register_planner
+from .base import Planner, as_float64, batch_instructions, register_planner, stack_chunks
 from .geometry import (
     DepthLookupError,
     as_extrinsics,
@@ -247,10 +247,7 @@ class ActionExecutionPlanner(Planner):
             self.last_failures.append(None)
             self.last_errors.append(None)
             chunks.append(plan.actions)
-        length = max(len(c) for c in chunks)
-        padded = [np.concatenate([c, np.repeat(c[-1:], length - len(c), axis=0)]) for c in chunks]
-        device = waypoints.device if isinstance(waypoints, torch.Tensor) else "cpu"
-        return torch.as_tensor(np.stack(padded), dtype=torch.float32, device=device)
+        return stack_chunks(chunks, waypoints)
 
     def hold_actions(self, state: np.ndarray, seconds: float = 1.0) -> np.ndarray:
         """Actions that keep the arm where ``state`` says it is (gripper as it is)."""

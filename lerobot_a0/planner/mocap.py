@@ -29,7 +29,7 @@ import torch
 from lerobot_a0.camera import uv_to_pixels
 from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE
 
-from .base import Planner, as_float64, batch_instructions, register_planner
+from .base import Planner, as_float64, batch_instructions, register_planner, stack_chunks
 from .geometry import DepthLookupError, as_extrinsics, as_intrinsics, lift_pixels, pixel_rays, point_cloud
 from .heights import HeightLevel, HeightQuery, make_height_chooser, resolve_heights
 
@@ -166,10 +166,7 @@ class MocapGripperPlanner(Planner):
                 chunks.append(plan.actions)
             self.last_plans.append(plan)
             self.last_failures.append(failure)
-        length = max(len(c) for c in chunks)  # replanned chunks differ in length: pad with holds
-        padded = [np.vstack([c, np.repeat(_hold(c), length - len(c), axis=0)]) for c in chunks]
-        device = waypoints.device if isinstance(waypoints, torch.Tensor) else "cpu"
-        return torch.as_tensor(np.stack(padded), dtype=torch.float32, device=device)
+        return stack_chunks(chunks, waypoints, hold_row=_hold)  # replanned chunks differ in length
 
     # ------------------------------------------------------------------ one episode
     def plan_episode(

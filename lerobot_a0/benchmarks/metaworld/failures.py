@@ -9,6 +9,8 @@ or the representation's, and the oracle column on the same seed says which of th
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 
 from lerobot_a0.benchmarks.observations import observation_batch
@@ -47,6 +49,12 @@ def failure_reason(
 def reason_kind(reason: str) -> str:
     """The reason's kind, for counting: the words before its first colon (no numbers)."""
     return reason.split(":")[0]
+
+
+def failure_kinds(reasons: dict[str, dict[str, str]]) -> dict[str, int]:
+    """How many failed episodes ({task: {seed: reason}}) each kind of reason explains, most first."""
+    counts = Counter(reason_kind(reason) for seeds in reasons.values() for reason in seeds.values())
+    return dict(counts.most_common())
 
 
 def explain_failures(

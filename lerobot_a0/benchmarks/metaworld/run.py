@@ -197,6 +197,8 @@ def build_results(settings: Settings, results: dict) -> dict:
         column: {task: float(np.mean(list(seeds.values()))) for task, seeds in episodes[column].items()}
         for column in settings.columns
     }
+    from lerobot_a0.benchmarks.metaworld.failures import failure_kinds
+
     training = results.get("train_a0") or {}
     reasons = results.get("failures_a0") or {}
     return {
@@ -221,17 +223,6 @@ def build_results(settings: Settings, results: dict) -> dict:
             "columns": list(settings.columns),
         },
     }
-
-
-def failure_kinds(reasons: dict[str, dict[str, str]]) -> dict[str, int]:
-    """How many failed episodes each kind of reason explains, most first."""
-    from lerobot_a0.benchmarks.metaworld.failures import reason_kind
-
-    counts: dict[str, int] = {}
-    for seeds in reasons.values():
-        for reason in seeds.values():
-            counts[reason_kind(reason)] = counts.get(reason_kind(reason), 0) + 1
-    return dict(sorted(counts.items(), key=lambda item: -item[1]))
 
 
 def results_table(results: dict) -> str:
