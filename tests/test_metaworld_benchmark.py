@@ -72,6 +72,40 @@ def test_the_command_refuses_scene_seeds_that_are_evaluated_on(tmp_path, capsys)
     assert "Meta-World 3 names end in -v3" in capsys.readouterr().err
 
 
+def test_a0_training_runs_are_reported_one_by_one_with_their_mean_and_minimum(tmp_path):
+    settings = Settings(
+        work_dir=tmp_path, tasks="push-v3,reach-v3", episodes=2, columns=("a0",), a0_seeds=(1000, 7)
+    )
+    assert settings.a0_runs() == {"a0": 1000, "a0_seed7": 7} and settings.trained_runs() == ["a0", "a0_seed7"]
+    outcomes = {
+        "a0": {"push-v3": [True, True], "reach-v3": [True, False]},
+        "a0_seed7": {"push-v3": [False, False], "reach-v3": [True, True]},
+    }
+    stages = {
+        f"eval_{run}_{group}": {
+            task: {str(settings.eval_seed + i): s for i, s in enumerate(outcomes[run][task])}
+            for task in tasks
+        }
+        for run in outcomes
+        for group, tasks in settings.group_tasks().items()
+    }
+    results = build_results(settings, stages)
+    assert results["columns"]["a0"] == {"push-v3": 1.0, "reach-v3": 0.5}  # the column is the first run
+    spread = results["a0_runs"]
+    assert [run["seed"] for run in spread["runs"]] == [1000, 7]
+    assert [run["groups"]["mt50"] for run in spread["runs"]] == [0.75, 0.5]
+    assert spread["mean"]["mt50"] == pytest.approx(0.625) and spread["min"]["hard"] == 0.0
+    assert spread["mean"]["medium"] is None  # no medium task was run
+    table = results_table(results)
+    assert "| seed 7 | 100% |  | 0% |  | 50% |" in table and "| min | 50% |  | 0% |  | 50% |" in table
+
+
+def test_the_command_refuses_a_repeated_training_seed(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["--work-dir", str(tmp_path), "--a0-seeds", "1000", "1000"])
+    assert "--a0-seeds repeats a seed" in capsys.readouterr().err
+
+
 pytest.importorskip("metaworld", reason="Meta-World is not installed (pip install -e '.[metaworld]')")
 
 
@@ -114,19 +148,26 @@ def test_every_column_runs_end_to_end_on_one_task_and_resumes(tmp_path):
         steps=10,
         batch_size=4,
         observation_size=64,
+        demonstrations=2,
+        demonstration_size=32,
     )
     results = run(settings, tmp_path / "metaworld.json")
     written = json.loads((tmp_path / "metaworld.json").read_text())
     assert set(written) >= {"columns", "groups", "published", "episodes_per_task", "train_budget_s"}
     assert (
-        set(written["columns"]) == {"oracle", "a0"} and written["columns"]["oracle"]["door-close-v3"] == 1.0
+        set(written["columns"]) == {"oracle", "a0", "diffusion"}
+        and written["columns"]["oracle"]["door-close-v3"] == 1.0
     )
-    assert 0.0 <= written["columns"]["a0"]["door-close-v3"] <= 1.0 and written["train_budget_s"]["a0"] > 0
-    assert (tmp_path / "metaworld.md").read_text().startswith("| group | oracle | a0 |")
+    for column in ("a0", "diffusion"):
+        assert 0.0 <= written["columns"][column]["door-close-v3"] <= 1.0
+        assert written["train_budget_s"][column] > 0 and written["loss_curve"][column]
+    assert written["demonstrations"]["episodes"] == 2 and written["train_steps"]["diffusion"] >= 1
+    assert (tmp_path / "metaworld.md").read_text().startswith("| group | oracle | a0 | diffusion |")
     assert written["gifs"]["oracle"] == {"easy": "gifs/oracle/easy.gif"}
     assert (settings.work_dir / "gifs" / "oracle" / "easy.gif").stat().st_size > 1000
     state = json.loads((settings.work_dir / "state.json").read_text())
-    assert {"scenes", "train_a0", "eval_oracle_easy", "eval_a0_easy", "failures_a0"} <= set(state)
+    stages = {"scenes", "train_a0", "demonstrations", "train_diffusion", "failures_a0"}
+    assert stages | {f"eval_{column}_easy" for column in ("oracle", "a0", "diffusion")} <= set(state)
     failed = sorted(
         seed for seed, success in written["episodes"]["a0"]["door-close-v3"].items() if not success
     )

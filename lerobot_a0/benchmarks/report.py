@@ -55,3 +55,30 @@ def write_results(results: dict, path: Path, table: str) -> Path:
     write_json_atomically(path, results)
     write_atomically(path.with_suffix(".md"), table)
     return path
+
+
+LOSS_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+def loss_at(curve: Sequence[Sequence[float]], fraction: float) -> float:
+    """The logged loss of ``curve`` ([step, loss] by step) nearest ``fraction`` of its last step."""
+    target = fraction * curve[-1][0]
+    return min(curve, key=lambda point: abs(point[0] - target))[1]
+
+
+def loss_table(curves: dict[str, Sequence[Sequence[float]]]) -> str:
+    """A markdown table of each training's loss at `LOSS_FRACTIONS` of its steps and the change over
+    its last quarter: whether it had converged, at a glance ("" where nothing was logged)."""
+    head = " | ".join(f"{fraction:.0%}" for fraction in LOSS_FRACTIONS)
+    lines = [
+        f"| training | steps | {head} | last quarter |",
+        "|---|---|" + "---|" * (len(LOSS_FRACTIONS) + 1),
+    ]
+    for name, curve in curves.items():
+        if not curve:
+            continue
+        losses = [loss_at(curve, fraction) for fraction in LOSS_FRACTIONS]
+        change = losses[-1] / losses[-2] - 1.0 if losses[-2] else 0.0
+        cells = " | ".join(f"{loss:.4g}" for loss in losses)
+        lines.append(f"| {name} | {int(curve[-1][0])} | {cells} | {change:+.0%} |")
+    return "\n".join(lines) + "\n"

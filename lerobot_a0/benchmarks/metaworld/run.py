@@ -4,11 +4,18 @@ Stages (resumable: ``<work-dir>/state.json`` keeps each finished one; a killed t
 from its last checkpoint and the scene writer from its last complete scene):
 
 1. ``scenes``: ``--scenes`` labelled still scenes per task (`scenes`, seeds from ``--scene-seed``);
-2. ``train_a0``: ``lerobot-train --policy.type=a0`` on them (``--preset``, ``--steps``);
-3. ``eval_<column>_<group>``: one ``lerobot-eval`` per column and difficulty group, the same seeds
+2. ``train_a0``: ``lerobot-train --policy.type=a0`` on them (``--preset``, ``--steps``), and
+   ``train_a0_seed<s>`` for every further seed of ``--a0-seeds`` (the spread over training runs);
+3. ``demonstrations``: the expert's demonstrations, with actions, of the first ``--demonstrations``
+   of those scenes per task (`demonstrations`), at ``--demonstration-size`` px;
+4. ``train_diffusion``: LeRobot's ``diffusion`` on them, multi-task, for A0's training time (its
+   steps from a short probe of its step time, `lerobot_a0.benchmarks.budget`);
+5. ``eval_<column>_<group>``: one ``lerobot-eval`` per column and difficulty group, the same seeds
    (``--eval-seed`` ..., never a scene's), so an interrupted evaluation keeps its finished groups:
    ``oracle`` (the expert's waypoints through the ``mocap_gripper`` planner: the ceiling of the
-   representation) and ``a0`` (the checkpoint's own waypoints through the same planner).
+   representation), ``a0`` (the checkpoint's own waypoints through the same planner) and
+   ``diffusion`` (its actions, from LeRobot's start pose as it was trained, at its frame size);
+6. ``failures_a0``: the reason of every failed A0 episode.
 
 Writes ``--results`` (JSON: per-task rates per column, the groups' means, the published MT50 rows,
 the episodes and the training time) and its markdown table beside it, and one GIF per group and
@@ -29,17 +36,23 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_a0.benchmarks.baselines import diffusion_arguments
+from lerobot_a0.benchmarks.budget import budget_schedule, steps_in_budget
 from lerobot_a0.benchmarks.commands import executable, run_command
-from lerobot_a0.benchmarks.report import percent, write_results
+from lerobot_a0.benchmarks.report import loss_table, percent, write_results
 from lerobot_a0.benchmarks.stages import Stage, StageState, run_stages
-from lerobot_a0.benchmarks.training import train
+from lerobot_a0.benchmarks.training import metrics_path, train, training_seconds
 from lerobot_a0.metaworld.tasks import GROUPS, MT50, resolve_tasks, tasks_by_group
 
 logger = logging.getLogger(__name__)
 
 CONFIGS = Path(__file__).resolve().parents[3] / "configs"
-COLUMNS = ("oracle", "a0")
+COLUMNS = ("oracle", "a0", "diffusion")
+TRAINED = ("a0", "diffusion")
 SAVE_EVERY = 500  # training steps between checkpoints: an interrupted run resumes from the last
+A0_LOG_FREQ = 100  # the preset's
+FIRST_SEED = 1000  # lerobot-train's default seed: the A0 column's first training run
+DIFFUSION_LOG_FREQ = 20
 # SmolVLA paper (arXiv 2506.01844), Table 2: MT50 success (%), trained on demonstrations with actions.
 PUBLISHED = {
     "Diffusion Policy": {"easy": 23.1, "medium": 10.7, "hard": 1.9, "very_hard": 6.1, "mt50": 10.5},
@@ -47,6 +60,12 @@ PUBLISHED = {
     "SmolVLA (0.45B)": {"easy": 82.5, "medium": 41.8, "hard": 45.0, "very_hard": 60.0, "mt50": 57.3},
     "SmolVLA (2.25B)": {"easy": 87.1, "medium": 51.8, "hard": 70.0, "very_hard": 64.0, "mt50": 68.2},
 }
+
+
+def log_freq(steps: int, every: int = A0_LOG_FREQ) -> int:
+    """Steps between logged windows: ``every``, or a few windows for a short run (the diffusion's
+    budget is A0's logged step time)."""
+    return max(1, min(every, steps // 4))
 
 
 @dataclass(frozen=True)
@@ -61,7 +80,24 @@ class Settings:
     steps: int = 2000
     batch_size: int = 64
     observation_size: int = 224
+    demonstrations: int | None = None  # per task; None: one per scene
+    demonstration_size: int = 96  # A0's model input size (a0_metaworld preset)
+    a0_seeds: tuple[int, ...] = (FIRST_SEED,)  # one A0 training run per seed, on the same scenes
     columns: tuple[str, ...] = COLUMNS
+
+    def a0_runs(self) -> dict[str, int]:
+        """Each A0 training run's name (of its stages, folders and logs) and seed. The first run is
+        the ``a0`` column (its failures explained, its GIFs); the others measure the spread."""
+        return {("a0" if i == 0 else f"a0_seed{seed}"): seed for i, seed in enumerate(self.a0_seeds)}
+
+    def trained_runs(self) -> list[str]:
+        """The names of every training run the columns asked for need."""
+        a0 = list(self.a0_runs()) if set(TRAINED) & set(self.columns) else []  # diffusion: A0's time
+        return a0 + (["diffusion"] if "diffusion" in self.columns else [])
+
+    @property
+    def demonstrations_per_task(self) -> int:
+        return self.scenes if self.demonstrations is None else self.demonstrations
 
     def log(self, name: str) -> Path:
         return self.work_dir / "logs" / f"{name}.log"
@@ -94,41 +130,108 @@ def write_scenes_stage(settings: Settings) -> dict:
     }
 
 
-def train_a0_stage(settings: Settings, scenes: dict) -> dict:
+def train_a0_stage(settings: Settings, scenes: dict, run: str = "a0", seed: int = FIRST_SEED) -> dict:
     return train(
-        settings.work_dir / "train" / "a0",
+        settings.work_dir / "train" / run,
         Path(scenes["dataset"]),
         [
             f"--config_path={CONFIGS / f'{settings.preset}.json'}",
             "--policy.previous_frame_source=stored",
             "--policy.planner=mocap_gripper",
+            f"--log_freq={log_freq(settings.steps)}",
+            f"--seed={seed}",
         ],
         settings.steps,
         batch_size=settings.batch_size,
         save_freq=SAVE_EVERY,
-        log=settings.log("train_a0"),
+        log=settings.log(f"train_{run}"),
     )
 
 
-def evaluate_column(settings: Settings, column: str, checkpoint: str | None, group: str) -> dict:
-    """One ``lerobot-eval`` of ``column`` over ``group``'s tasks; per-task success per seed."""
-    tasks = ",".join(settings.group_tasks()[group])
-    output = settings.work_dir / "eval" / column / group
-    if output.exists():
-        shutil.rmtree(output)
+def write_demonstrations_stage(settings: Settings) -> dict:
+    from lerobot_a0.benchmarks.metaworld.demonstrations import write_demonstrations
+
+    output = settings.work_dir / "demonstrations"
+    summary = write_demonstrations(
+        output,
+        settings.task_names(),
+        settings.demonstrations_per_task,
+        seed_start=settings.scene_seed,
+        observation_size=settings.demonstration_size,
+        resume=True,
+    )
+    logger.info("Meta-World demonstrations: %s", summary)
+    return {
+        "dataset": str(output),
+        "episodes": summary.written + summary.skipped_existing,
+        "expert_failures": dict(summary.failed),
+    }
+
+
+def train_diffusion_stage(settings: Settings, demonstrations: dict) -> dict:
+    """LeRobot's diffusion on the demonstrations for the seconds A0's training took (its median
+    logged step time, startup not counted, on both sides)."""
+    dataset = Path(demonstrations["dataset"])
+    budget = training_seconds(metrics_path(settings.log("train_a0")), settings.batch_size, settings.steps)
+    if budget <= 0:
+        raise RuntimeError(f"A0's training logged no step time ({settings.log('train_a0')}): no budget.")
+    arguments = diffusion_arguments(settings.demonstration_size)
+    steps = steps_in_budget(
+        "diffusion", dataset, arguments, budget, batch_size=settings.batch_size, work_dir=settings.work_dir
+    )
+    result = train(
+        settings.work_dir / "train" / "diffusion",
+        dataset,
+        [
+            *arguments,
+            *budget_schedule("diffusion", steps),
+            f"--log_freq={log_freq(steps, DIFFUSION_LOG_FREQ)}",
+        ],
+        steps,
+        batch_size=settings.batch_size,
+        save_freq=SAVE_EVERY,
+        log=settings.log("train_diffusion"),
+    )
+    return {**result, "budget_s": round(budget, 1)}
+
+
+def column_arguments(settings: Settings, column: str, checkpoint: str | None) -> list[str]:
+    """``lerobot-eval``'s env and policy arguments for ``column``."""
+    if column == "diffusion":  # from LeRobot's start pose and at the frame size it was trained on
+        return [
+            "--env.type=a0_metaworld",
+            "--env.park_hand=false",
+            f"--env.observation_size={settings.demonstration_size}",
+            f"--policy.path={checkpoint}",
+        ]
     policy = (
         ["--env.type=a0_metaworld_oracle", "--policy.type=a0_oracle", "--policy.push_to_hub=false"]
         if column == "oracle"
         else ["--env.type=a0_metaworld", f"--policy.path={checkpoint}"]
     )
+    return [
+        *policy,
+        "--policy.planner=mocap_gripper",
+        '--policy.planner_kwargs={"on_failure": "hold"}',  # a contact on the sky fails its episode
+        f"--env.observation_size={settings.observation_size}",
+    ]
+
+
+def evaluate_column(
+    settings: Settings, column: str, checkpoint: str | None, group: str, run: str | None = None
+) -> dict:
+    """One ``lerobot-eval`` of ``column`` (its training ``run``, default the column's own) over
+    ``group``'s tasks; per-task success per seed."""
+    run = run or column
+    tasks = ",".join(settings.group_tasks()[group])
+    output = settings.work_dir / "eval" / run / group
+    if output.exists():
+        shutil.rmtree(output)
     run_command(
         [
             executable("lerobot-eval"),
-            *policy,
-            "--policy.planner=mocap_gripper",
-            '--policy.planner_kwargs={"on_failure": "hold"}',  # a contact on the sky fails its episode
+            *column_arguments(settings, column, checkpoint),
             f"--env.task={tasks}",
-            f"--env.observation_size={settings.observation_size}",
             f"--eval.n_episodes={settings.episodes}",
             "--eval.batch_size=1",
             "--eval.use_async_envs=false",
@@ -136,7 +239,7 @@ def evaluate_column(settings: Settings, column: str, checkpoint: str | None, gro
             f"--seed={settings.eval_seed}",
             f"--output_dir={output}",
         ],
-        settings.log(f"eval_{column}_{group}"),
+        settings.log(f"eval_{run}_{group}"),
     )
     return per_task_successes(json.loads((output / "eval_info.json").read_text()), tasks, settings.eval_seed)
 
@@ -191,15 +294,41 @@ def column_episodes(settings: Settings, results: dict, column: str) -> dict[str,
     }
 
 
+def task_rates(episodes: dict[str, dict[str, bool]]) -> dict[str, float]:
+    return {task: float(np.mean(list(seeds.values()))) for task, seeds in episodes.items()}
+
+
+def a0_spread(settings: Settings, results: dict) -> dict:
+    """Every A0 training run's group rates, with their mean and minimum per group."""
+    runs = [
+        {"seed": seed, "groups": group_rates(task_rates(column_episodes(settings, results, run)), settings)}
+        for run, seed in settings.a0_runs().items()
+    ]
+    summary = {}
+    for name, reduce in (("mean", np.mean), ("min", np.min)):
+        summary[name] = {
+            group: float(reduce(values))
+            if None not in (values := [r["groups"][group] for r in runs])
+            else None
+            for group in (*GROUPS, MT50)
+        }
+    return {"runs": runs, **summary}
+
+
+def budget_seconds(settings: Settings, name: str, steps: int) -> float:
+    """The training time a run was given: its steps at its median logged step time, startup not
+    counted. For the diffusion, at the step time of its probe on idle cores, which set its steps:
+    its own run may share the cores with another job."""
+    log = settings.log("speed_diffusion" if name == "diffusion" else f"train_{name}")
+    return round(training_seconds(metrics_path(log), settings.batch_size, steps), 1)
+
+
 def build_results(settings: Settings, results: dict) -> dict:
     episodes = {column: column_episodes(settings, results, column) for column in settings.columns}
-    columns = {
-        column: {task: float(np.mean(list(seeds.values()))) for task, seeds in episodes[column].items()}
-        for column in settings.columns
-    }
+    columns = {column: task_rates(episodes[column]) for column in settings.columns}
     from lerobot_a0.benchmarks.metaworld.failures import failure_kinds
 
-    training = results.get("train_a0") or {}
+    training = {run: results[f"train_{run}"] for run in settings.trained_runs() if f"train_{run}" in results}
     reasons = results.get("failures_a0") or {}
     return {
         "columns": columns,
@@ -208,10 +337,18 @@ def build_results(settings: Settings, results: dict) -> dict:
         "published": {name: {g: v / 100 for g, v in row.items()} for name, row in PUBLISHED.items()},
         "episodes_per_task": settings.episodes,
         "eval_seeds": [settings.eval_seed, settings.eval_seed + settings.episodes - 1],
+        "a0_runs": a0_spread(settings, results) if "a0" in settings.columns else {},
         "failure_reasons": {"a0": reasons} if reasons else {},
         "failure_kinds": {"a0": failure_kinds(reasons)} if reasons else {},
-        "train_budget_s": {"a0": training.get("seconds")} if training else {},
-        "loss_curve": {"a0": training.get("loss_curve")} if training else {},
+        "train_budget_s": {
+            name: budget_seconds(settings, name, trained["steps"]) for name, trained in training.items()
+        },
+        "train_wall_s": {name: trained["seconds"] for name, trained in training.items()},
+        "train_steps": {name: trained["steps"] for name, trained in training.items()},
+        "loss_curve": {name: trained["loss_curve"] for name, trained in training.items()},
+        "demonstrations": {key: results["demonstrations"][key] for key in ("episodes", "expert_failures")}
+        if "demonstrations" in results
+        else {},
         "settings": {
             "tasks": settings.tasks,
             "scenes_per_task": settings.scenes,
@@ -220,6 +357,9 @@ def build_results(settings: Settings, results: dict) -> dict:
             "steps": settings.steps,
             "batch_size": settings.batch_size,
             "observation_size": settings.observation_size,
+            "demonstrations_per_task": settings.demonstrations_per_task,
+            "demonstration_size": settings.demonstration_size,
+            "a0_seeds": list(settings.a0_seeds),
             "columns": list(settings.columns),
         },
     }
@@ -240,27 +380,52 @@ def results_table(results: dict) -> str:
         lines.append(
             f"| {task} | " + " | ".join(percent(results["columns"][c].get(task)) for c in columns) + " |"
         )
+    table = "\n".join(lines) + "\n" + runs_table(results.get("a0_runs") or {})
+    curves = results.get("loss_curve", {})
+    return table + "\n" + loss_table(curves) if any(curves.values()) else table
+
+
+def runs_table(spread: dict) -> str:
+    """The A0 column's training runs by group, with their mean and minimum ("" for a single run)."""
+    if len(spread.get("runs", [])) < 2:
+        return ""
+    groups = (*GROUPS, MT50)
+    lines = ["", "| A0 training run | " + " | ".join(groups) + " |", "|---|" + "---|" * len(groups)]
+    rows = [(f"seed {run['seed']}", run["groups"]) for run in spread["runs"]]
+    for name, rates in [*rows, ("mean", spread["mean"]), ("min", spread["min"])]:
+        lines.append(f"| {name} | " + " | ".join(percent(rates[group]) for group in groups) + " |")
     return "\n".join(lines) + "\n"
 
 
 def run(settings: Settings, results_path: Path) -> dict:
     state = StageState(settings.work_dir / "state.json", label="metaworld")
     stages = []
-    if "a0" in settings.columns:
+    a0_runs = settings.a0_runs() if set(TRAINED) & set(settings.columns) else {}
+    if a0_runs:  # the diffusion's budget is A0's training time
+        stages.append(Stage("scenes", lambda _: write_scenes_stage(settings)))
         stages += [
-            Stage("scenes", lambda _: write_scenes_stage(settings)),
-            Stage("train_a0", lambda done: train_a0_stage(settings, done["scenes"])),
+            Stage(
+                f"train_{run}",
+                lambda done, run=run, seed=seed: train_a0_stage(settings, done["scenes"], run, seed),
+            )
+            for run, seed in a0_runs.items()
+        ]
+    if "diffusion" in settings.columns:
+        stages += [
+            Stage("demonstrations", lambda _: write_demonstrations_stage(settings)),
+            Stage("train_diffusion", lambda done: train_diffusion_stage(settings, done["demonstrations"])),
         ]
     for column in settings.columns:
-        for group in settings.group_tasks():
-            stages.append(
+        for run in a0_runs if column == "a0" else [column]:
+            stages += [
                 Stage(
-                    f"eval_{column}_{group}",
-                    lambda done, column=column, group=group: evaluate_column(
-                        settings, column, (done.get("train_a0") or {}).get("checkpoint"), group
+                    f"eval_{run}_{group}",
+                    lambda done, column=column, run=run, group=group: evaluate_column(
+                        settings, column, (done.get(f"train_{run}") or {}).get("checkpoint"), group, run
                     ),
                 )
-            )
+                for group in settings.group_tasks()
+            ]
     if "a0" in settings.columns:
         stages.append(Stage("failures_a0", lambda done: failures_stage(settings, done)))
     results = build_results(settings, run_stages(stages, state, "Meta-World"))
@@ -301,13 +466,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--batch-size", type=int, default=64)
     parser.add_argument("--observation-size", type=int, default=224)
+    parser.add_argument(
+        "--demonstrations", type=int, default=None, help="expert demonstrations per task (default: --scenes)"
+    )
+    parser.add_argument("--demonstration-size", type=int, default=96, help="their frames' side (px)")
+    parser.add_argument(
+        "--a0-seeds", type=int, nargs="+", default=[FIRST_SEED], help="one A0 training run per seed"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     try:
         resolve_tasks(args.tasks)
     except ValueError as err:
         parser.error(str(err))
-    if args.scene_seed <= args.eval_seed + args.episodes and args.scene_seed + args.scenes > args.eval_seed:
+    if len(set(args.a0_seeds)) < len(args.a0_seeds):
+        parser.error(f"--a0-seeds repeats a seed ({args.a0_seeds}): each run needs its own.")
+    scene_seeds = max(args.scenes, args.demonstrations or 0)  # demonstrations play the scenes' seeds
+    if args.scene_seed <= args.eval_seed + args.episodes and args.scene_seed + scene_seeds > args.eval_seed:
         parser.error("--scene-seed overlaps the evaluation seeds: the scenes must not be evaluated on.")
     settings = Settings(
         work_dir=args.work_dir,
@@ -320,6 +495,9 @@ def main(argv: list[str] | None = None) -> int:
         steps=args.steps,
         batch_size=args.batch_size,
         observation_size=args.observation_size,
+        demonstrations=args.demonstrations,
+        demonstration_size=args.demonstration_size,
+        a0_seeds=tuple(args.a0_seeds),
         columns=tuple(args.columns),
     )
     results = run(settings, args.results)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from lerobot_a0.benchmarks.baselines import diffusion_arguments
 from lerobot_a0.benchmarks.budget import budget_schedule, steps_in_budget
 from lerobot_a0.benchmarks.tabletop.datasets import task_episodes
 from lerobot_a0.benchmarks.tabletop.settings import A0_PRESET, Settings
@@ -15,18 +16,7 @@ A0_LOG_FREQ = 100
 BASELINE_LOG_FREQ = 20
 
 BASELINE_ARGUMENTS = {
-    # CPU-sized: small U-Net, no pretrained backbone (nothing downloads), crop inside the 64 px frames.
-    # DDIM with 10 steps at inference: a chunk of 8 actions costs 10 U-Net passes instead of 100.
-    "diffusion": [
-        "--policy.type=diffusion",
-        "--policy.down_dims=[64,128,256]",
-        "--policy.crop_shape=[56,56]",
-        "--policy.pretrained_backbone_weights=null",
-        "--policy.use_group_norm=true",
-        "--policy.noise_scheduler_type=DDIM",
-        "--policy.num_inference_steps=10",
-        "--num_workers=0",
-    ],
+    "diffusion": diffusion_arguments(64),  # the recorded 64 px frames
     "act": [
         "--policy.type=act",
         "--policy.pretrained_backbone_weights=null",
