@@ -71,7 +71,7 @@ def loss_table(curves: dict[str, Sequence[Sequence[float]]]) -> str:
     its last quarter: whether it had converged, at a glance ("" where nothing was logged)."""
     head = " | ".join(f"{fraction:.0%}" for fraction in LOSS_FRACTIONS)
     lines = [
-        f"| training | steps | {head} | last quarter |",
+        f"| training | logged to step | {head} | last quarter |",
         "|---|---|" + "---|" * (len(LOSS_FRACTIONS) + 1),
     ]
     for name, curve in curves.items():

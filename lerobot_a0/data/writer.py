@@ -22,7 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -241,6 +241,19 @@ class WaypointDatasetWriter:
     # ------------------------------------------------------------------ writing
     def has_episode(self, source_id: str) -> bool:
         return source_id in self._done
+
+    def pending(self, seeds: Iterable[int], source_id: str, progress=None) -> Iterator[tuple[int, str]]:
+        """The ``seeds`` whose episode is not written yet, each with its id (``source_id``, a template
+        with ``{seed}``: ``"push-v3-seed{seed:07d}"``); the others count as ``summary.skipped_existing``.
+        ``progress`` (a tqdm bar) advances once per seed."""
+        for seed in seeds:
+            if progress is not None:
+                progress.update(1)
+            episode_id = source_id.format(seed=seed)
+            if self.has_episode(episode_id):
+                self.summary.skipped_existing += 1
+                continue
+            yield seed, episode_id
 
     def add_episode(self, episode: Episode) -> int | None:
         """Write one episode; return its index, or None if it was already there or failed.

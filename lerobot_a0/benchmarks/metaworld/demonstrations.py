@@ -90,12 +90,8 @@ def write_demonstrations(
         for task in tasks:
             env = A0MetaworldEnv(task, observation_size=observation_size, park_hand=False)
             try:
-                for seed in range(seed_start, seed_start + episodes):
-                    bar.update(1)
-                    source_id = f"{task}-seed{seed:07d}"
-                    if writer.has_episode(source_id):
-                        writer.summary.skipped_existing += 1
-                        continue
+                seeds = range(seed_start, seed_start + episodes)
+                for seed, source_id in writer.pending(seeds, f"{task}-seed{{seed:07d}}", bar):
                     frames, success = expert_episode(env, seed)
                     if not success:
                         writer.summary.failed[source_id] = (

@@ -77,12 +77,8 @@ def write_scenes(
         for task in tasks:
             env = A0MetaworldEnv(task, observation_size=observation_size)
             try:
-                for seed in range(seed_start, seed_start + scenes):
-                    bar.update(1)
-                    source_id = f"{task}-seed{seed:07d}"
-                    if writer.has_episode(source_id):
-                        writer.summary.skipped_existing += 1
-                        continue
+                seeds = range(seed_start, seed_start + scenes)
+                for seed, source_id in writer.pending(seeds, f"{task}-seed{{seed:07d}}", bar):
                     observation, _ = env.reset(seed=seed)
                     waypoints, _ = expert_waypoints(env, num_waypoints)
                     frames = [

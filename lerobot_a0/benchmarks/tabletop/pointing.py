@@ -200,12 +200,10 @@ def write_pointing_dataset(
                 task=task, robot=robot, observation_height=image_size[0], observation_width=image_size[1]
             )
             try:
-                for seed in range(seed_start, seed_start + scenes):
-                    bar.update(1)
-                    source_id = f"{task}-{robot}-{labels}-seed{seed:07d}"
-                    if writer.has_episode(source_id):
-                        writer.summary.skipped_existing += 1
-                        continue
+                seeds = range(seed_start, seed_start + scenes)
+                for seed, source_id in writer.pending(
+                    seeds, f"{task}-{robot}-{labels}-seed{{seed:07d}}", bar
+                ):
                     observation, _ = env.reset(seed=seed)
                     _write_scene(
                         writer,
