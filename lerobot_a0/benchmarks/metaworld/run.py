@@ -86,14 +86,16 @@ class Settings:
     columns: tuple[str, ...] = COLUMNS
 
     def a0_runs(self) -> dict[str, int]:
-        """Each A0 training run's name (of its stages, folders and logs) and seed. The first run is
-        the ``a0`` column (its failures explained, its GIFs); the others measure the spread."""
+        """Each A0 training run's name (of its stages, folders and logs) and seed, where a column
+        needs them (the diffusion's budget is A0's time). The first run is the ``a0`` column (its
+        failures explained, its GIFs); the others measure the spread."""
+        if not set(TRAINED) & set(self.columns):
+            return {}
         return {("a0" if i == 0 else f"a0_seed{seed}"): seed for i, seed in enumerate(self.a0_seeds)}
 
     def trained_runs(self) -> list[str]:
         """The names of every training run the columns asked for need."""
-        a0 = list(self.a0_runs()) if set(TRAINED) & set(self.columns) else []  # diffusion: A0's time
-        return a0 + (["diffusion"] if "diffusion" in self.columns else [])
+        return [*self.a0_runs(), *(["diffusion"] if "diffusion" in self.columns else [])]
 
     @property
     def demonstrations_per_task(self) -> int:
@@ -168,11 +170,19 @@ def write_demonstrations_stage(settings: Settings) -> dict:
     }
 
 
+def budget_seconds(settings: Settings, name: str, steps: int) -> float:
+    """The training time a run was given: its steps at its median logged step time, startup not
+    counted. For the diffusion, at the step time of its probe on idle cores, which set its steps:
+    its own run may share the cores with another job."""
+    log = settings.log("speed_diffusion" if name == "diffusion" else f"train_{name}")
+    return training_seconds(metrics_path(log), settings.batch_size, steps)
+
+
 def train_diffusion_stage(settings: Settings, demonstrations: dict) -> dict:
     """LeRobot's diffusion on the demonstrations for the seconds A0's training took (its median
     logged step time, startup not counted, on both sides)."""
     dataset = Path(demonstrations["dataset"])
-    budget = training_seconds(metrics_path(settings.log("train_a0")), settings.batch_size, settings.steps)
+    budget = budget_seconds(settings, "a0", settings.steps)
     if budget <= 0:
         raise RuntimeError(f"A0's training logged no step time ({settings.log('train_a0')}): no budget.")
     arguments = diffusion_arguments(settings.demonstration_size)
@@ -315,14 +325,6 @@ def a0_spread(settings: Settings, results: dict) -> dict:
     return {"runs": runs, **summary}
 
 
-def budget_seconds(settings: Settings, name: str, steps: int) -> float:
-    """The training time a run was given: its steps at its median logged step time, startup not
-    counted. For the diffusion, at the step time of its probe on idle cores, which set its steps:
-    its own run may share the cores with another job."""
-    log = settings.log("speed_diffusion" if name == "diffusion" else f"train_{name}")
-    return round(training_seconds(metrics_path(log), settings.batch_size, steps), 1)
-
-
 def build_results(settings: Settings, results: dict) -> dict:
     episodes = {column: column_episodes(settings, results, column) for column in settings.columns}
     columns = {column: task_rates(episodes[column]) for column in settings.columns}
@@ -341,7 +343,8 @@ def build_results(settings: Settings, results: dict) -> dict:
         "failure_reasons": {"a0": reasons} if reasons else {},
         "failure_kinds": {"a0": failure_kinds(reasons)} if reasons else {},
         "train_budget_s": {
-            name: budget_seconds(settings, name, trained["steps"]) for name, trained in training.items()
+            name: round(budget_seconds(settings, name, trained["steps"]), 1)
+            for name, trained in training.items()
         },
         "train_wall_s": {name: trained["seconds"] for name, trained in training.items()},
         "train_steps": {name: trained["steps"] for name, trained in training.items()},
@@ -400,7 +403,7 @@ def runs_table(spread: dict) -> str:
 def run(settings: Settings, results_path: Path) -> dict:
     state = StageState(settings.work_dir / "state.json", label="metaworld")
     stages = []
-    a0_runs = settings.a0_runs() if set(TRAINED) & set(settings.columns) else {}
+    a0_runs = settings.a0_runs()
     if a0_runs:  # the diffusion's budget is A0's training time
         stages.append(Stage("scenes", lambda _: write_scenes_stage(settings)))
         stages += [
