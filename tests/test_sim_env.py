@@ -141,7 +141,7 @@ def test_bad_actions_are_refused(env):
     env.reset(seed=0)
     with pytest.raises(
         ValueError,
-        match=r"Expected an action of shape \(8,\) \(7 joint targets \+ 1 gripper command\), got \(7,\)",
+        match=r"shape \(8,\) \(7 joint targets \+ 1 gripper command for the panda\), got \(7,\)",
     ):
         env.step(np.zeros(7))
     with pytest.raises(ValueError, match="non-finite"):
@@ -165,7 +165,7 @@ def test_success_terminates_with_reward():
     "kwargs,message",
     [
         ({"task": "stack_blocks"}, "Unknown a0_tabletop task 'stack_blocks'; choose one of"),
-        ({"robot": "ur5"}, r"Unknown robot 'ur5'; choose one of \['kinova_gen3', 'panda'\]"),
+        ({"robot": "ur5"}, r"Unknown robot 'ur5'; choose one of \['kinova_gen3', 'panda', 'ur5e'\]"),
         ({"fps": 7}, r"fps=7 does not divide the physics rate \(500 Hz\)"),
         ({"obs_mode": "depth"}, "Unknown obs_mode 'depth'"),
         ({"render_mode": "human"}, "Unsupported render_mode 'human'"),
@@ -233,7 +233,8 @@ def test_lerobot_make_env_and_preprocess_observation():
 
 def test_env_config_refuses_unknown_choices():
     with pytest.raises(
-        ValueError, match=r"Unknown robot 'ur5'; choose one of \['panda', 'kinova_gen3'\] \(--env.robot\)"
+        ValueError,
+        match=r"Unknown robot 'ur5'; choose one of \['panda', 'kinova_gen3', 'ur5e'\] \(--env.robot\)",
     ):
         A0TabletopEnvConfig(robot="ur5")
     with pytest.raises(ValueError, match=r"Unknown a0_tabletop task 'fold_towel'"):

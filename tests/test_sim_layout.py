@@ -1,5 +1,6 @@
 """Scene layouts of the four tasks: every seed gives a scene, the same one every time, and seeds whose
-first draw fitted keep the scene they had before draws that leave no room were redrawn (issue 11)."""
+first draw fitted keep the scene they had before draws that leave no room were redrawn (issue 11),
+and before the instructions were drawn from `sim.wordings` (issue 21)."""
 
 import numpy as np
 import pytest
@@ -11,34 +12,36 @@ from lerobot_a0.sim.env import A0TabletopEnv
 from lerobot_a0.sim.tasks import LayoutError, make_task
 from lerobot_a0.sim.tasks.base import sample_layout
 from lerobot_a0.sim.tasks.open_drawer import CABINET_HALF_DEPTH, DRAWER_TRAVEL, FIN_HALF, PULL_FRACTION
+from lerobot_a0.sim.wordings import all_instructions
 
 TASKS = ["place_object", "open_drawer", "press_button", "wipe_board"]
 # open_drawer seeds whose first draw left no room for the distractors (they raised before).
 REDRAWN_SEEDS = [339, 1233, 1270, 2431, 3976, 4515, 4600]
 
-# Instruction and object centres, recorded with the code before redrawing was added.
+# Target colour and object centres, recorded with the code before redrawing was added (the
+# instructions then came from five templates per task; now from `sim.wordings`).
 BEFORE = {
     ("place_object", 0): (
-        "pick up the blue cylinder and put it on the plate",
+        "blue",
         [[0.614369, -0.223879], [0.616217, 0.019901], [0.435908, -0.03711]],
     ),
     ("place_object", 1000): (
-        "pick up the yellow cylinder and put it on the plate",
+        "yellow",
         [[0.419479, -0.148868], [0.654879, 0.081599], [0.540021, 0.07325]],
     ),
-    ("open_drawer", 0): ("open the blue drawer", [[0.582551, 0.129194], [0.349062, -0.180344]]),
-    ("open_drawer", 1000): ("open the yellow drawer", [[0.438207, 0.070678]]),
+    ("open_drawer", 0): ("blue", [[0.582551, 0.129194], [0.349062, -0.180344]]),
+    ("open_drawer", 1000): ("yellow", [[0.438207, 0.070678]]),
     ("press_button", 0): (
-        "press the blue button",
+        "blue",
         [[0.632082, 0.051185], [0.340876, 0.171554], [0.513268, -0.096138]],
     ),
-    ("press_button", 1000): ("push down the yellow button", [[0.509203, -0.148303], [0.430095, 0.121767]]),
+    ("press_button", 1000): ("yellow", [[0.509203, -0.148303], [0.430095, 0.121767]]),
     ("wipe_board", 0): (
-        "erase the marks on the board with the blue eraser",
+        "blue",
         [[0.549531, 0.025593], [0.340876, 0.171554], [0.620475, -0.211887]],
     ),
     ("wipe_board", 1000): (
-        "erase the marks on the board with the yellow eraser",
+        "yellow",
         [[0.462924, -0.052429], [0.616391, 0.146579]],
     ),
 }
@@ -88,9 +91,10 @@ def test_same_seed_same_scene(task, panda):
 
 @pytest.mark.parametrize(("task", "seed"), list(BEFORE))
 def test_seeds_that_fitted_keep_their_scene(task, seed, panda):
-    instruction, expected = BEFORE[(task, seed)]
+    color, expected = BEFORE[(task, seed)]
     episode = draw(task, seed, panda)
-    assert episode.instruction == instruction
+    facts = {"color": color, "shape": getattr(getattr(episode, "target", None), "shape", None)}
+    assert episode.instruction in all_instructions(task, "train", **facts)
     np.testing.assert_allclose(centers(episode), expected, atol=1e-6)
 
 

@@ -26,8 +26,10 @@ def _at_home(name):
 
 
 def test_available_robots_and_unknown_name():
-    assert available_robots() == ["kinova_gen3", "panda"]
-    with pytest.raises(ValueError, match=r"Unknown robot 'ur5'; choose one of \['kinova_gen3', 'panda'\]"):
+    assert available_robots() == ["kinova_gen3", "panda", "ur5e"]
+    with pytest.raises(
+        ValueError, match=r"Unknown robot 'ur5'; choose one of \['kinova_gen3', 'panda', 'ur5e'\]"
+    ):
         get_robot_spec("ur5")
 
 

@@ -49,12 +49,14 @@ class Episode:
     """One episode to write: a stable id in its source, an instruction and its frames.
 
     Each frame is a dict with every feature of the dataset (the frame's own ``task`` key, if
-    present, overrides the episode's instruction).
+    present, overrides the episode's instruction). ``metadata`` (JSON-ready) is kept per source id
+    in the bookkeeping file, written with the episode (`load_bookkeeping(root)["metadata"]`).
     """
 
     source_id: str
     task: str
     frames: Iterable[Mapping[str, object]]
+    metadata: Mapping[str, object] | None = None
 
 
 @dataclass
@@ -286,6 +288,8 @@ class WaypointDatasetWriter:
         self.bookkeeping["split"][split_of(episode.source_id, self._test_fraction, self._split_seed)].append(
             index
         )
+        if episode.metadata is not None:
+            self.bookkeeping.setdefault("metadata", {})[episode.source_id] = dict(episode.metadata)
         write_json_atomically(self.root / BOOKKEEPING_FILE, self.bookkeeping)
         self._back_up_info()
         self._done.add(episode.source_id)

@@ -1,6 +1,7 @@
 """The arms of A0's planner, as MuJoCo models built from the manufacturers' published kinematics.
 
-The two arms of the A0 benchmark (``ROBOT_NAMES``: the simulator runs them) and the planner-only
+The arms the simulator runs (``ROBOT_NAMES``: the A0 benchmark's Panda and Kinova Gen3,
+``BENCHMARK_ROBOTS``, and the UR5e that no training scene shows) and the planner-only
 SO-101 (``PLANNER_ONLY_ROBOTS``: the planner and real-robot drivers read it, the simulator does not
 run it). The planner, the simulator and real-robot drivers all read a robot from here; this package
 imports none of them. Frame conventions (shared by every robot, relied on by the planner):
@@ -36,18 +37,30 @@ import numpy as np
 
 from .description import ArmDescription, actuator_name, joint_name
 from .kinova_gen3 import kinova_gen3_description
-from .menagerie import ROBOT_SOURCES, attach_robot, menagerie_spec_fields, resolve_source, robot_alone
+from .menagerie import (
+    MENAGERIE_ARMS,
+    ROBOT_SOURCES,
+    attach_robot,
+    menagerie_spec_fields,
+    resolve_source,
+    robot_alone,
+)
 from .panda import panda_description
 from .so101 import so101_description
+from .ur5e import ur5e_description
 
 _DESCRIPTIONS = {
     "panda": "Franka Emika Panda + Franka Hand",
     "kinova_gen3": "Kinova Gen3 7-DoF + 2F-85-like gripper",
+    "ur5e": "Universal Robots UR5e 6-DoF + generic parallel gripper",
 }
 # Arms the planner and drivers know but the a0_tabletop simulator does not run: kept out of
 # ROBOT_NAMES / available_robots(), which the env validates its robot against.
 _PLANNER_ONLY = {"so101": "SO-101 follower (5-DoF + rotary jaw, TheRobotStudio / LeRobot)"}
 ROBOT_NAMES = tuple(_DESCRIPTIONS)  # the reference arm (the one A0's benchmark trains on) first
+# The closed-loop benchmark's two arms; the UR5e is the arm no training scene shows (issue 21's
+# embodiment benchmark evaluates on it).
+BENCHMARK_ROBOTS = ("panda", "kinova_gen3")
 PLANNER_ONLY_ROBOTS = tuple(_PLANNER_ONLY)
 
 
@@ -141,6 +154,7 @@ def _arm_description(name: str) -> ArmDescription:
         "panda": panda_description,
         "kinova_gen3": kinova_gen3_description,
         "so101": so101_description,
+        "ur5e": ur5e_description,
     }
     if name not in builders:
         raise ValueError(
@@ -161,11 +175,11 @@ def planner_robots() -> list[str]:
 
 
 def get_robot_spec(name: str, source: str = "auto") -> RobotSpec:
-    """The `RobotSpec` of ``"panda"``, ``"kinova_gen3"`` or ``"so101"``; ``source`` is ``"builtin"``,
-    ``"menagerie"`` or ``"auto"`` (menagerie when ``MENAGERIE_ROOT`` holds the robot's model), see
-    `robots.menagerie`. Planner-only robots have the built-in model only."""
+    """The `RobotSpec` of ``"panda"``, ``"kinova_gen3"``, ``"ur5e"`` or ``"so101"``; ``source`` is
+    ``"builtin"``, ``"menagerie"`` or ``"auto"`` (menagerie when ``MENAGERIE_ROOT`` holds the robot's
+    model), see `robots.menagerie`. The arms its loader does not know (UR5e, SO-101) are built-in only."""
     _arm_description(name)  # unknown names fail here, whatever the source
-    if name in _PLANNER_ONLY:
+    if name not in MENAGERIE_ARMS:  # the SO-101 and the UR5e: built-in models only
         if source not in ROBOT_SOURCES:
             raise ValueError(f"Unknown robot_source {source!r}; choose one of {list(ROBOT_SOURCES)}.")
         if source == "menagerie":
@@ -215,6 +229,7 @@ def _builtin_spec(name: str) -> RobotSpec:
 
 
 __all__ = [
+    "BENCHMARK_ROBOTS",
     "PLANNER_ONLY_ROBOTS",
     "ROBOT_NAMES",
     "ROBOT_SOURCES",

@@ -24,7 +24,8 @@ from lerobot_a0.data.contract import (
     env_pixels_key,
 )
 from lerobot_a0.data.frames import stored_frame_size
-from lerobot_a0.robots import ROBOT_NAMES, ROBOT_SOURCES
+from lerobot_a0.robots import ROBOT_NAMES, ROBOT_SOURCES, get_robot_spec
+from lerobot_a0.sim.wordings import WORDING_SPLITS
 
 GYM_ID = "lerobot_a0/A0Tabletop-v0"
 ORACLE_GYM_ID = "lerobot_a0/A0TabletopOracle-v0"
@@ -49,6 +50,9 @@ class A0TabletopEnvConfig(EnvConfig):
 
     ``robot_source``: ``auto`` (default; the local mujoco_menagerie model when ``MENAGERIE_ROOT``
     holds it, else the built-in one), ``builtin`` or ``menagerie`` (an error without the file).
+
+    ``wordings``: ``train`` (default) or ``heldout``, the instructions no training scene is worded
+    with (`lerobot_a0.sim.wordings`); the scenes are the same either way.
     """
 
     task: str | None = "place_object"
@@ -62,6 +66,7 @@ class A0TabletopEnvConfig(EnvConfig):
     render_mode: str = "rgb_array"
     terminate_on_success: bool = True
     pixels_size: int | None = None
+    wordings: str = "train"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -79,6 +84,10 @@ class A0TabletopEnvConfig(EnvConfig):
                 f"Unknown robot_source {self.robot_source!r}; choose one of {list(ROBOT_SOURCES)} "
                 "(--env.robot_source)."
             )
+        if self.wordings not in WORDING_SPLITS:
+            raise ValueError(
+                f"Unknown wordings {self.wordings!r}; choose one of {list(WORDING_SPLITS)} (--env.wordings)."
+            )
         if self.obs_mode not in OBS_MODES:
             raise ValueError(
                 f"Unknown obs_mode {self.obs_mode!r}; choose one of {list(OBS_MODES)} (--env.obs_mode)."
@@ -86,9 +95,10 @@ class A0TabletopEnvConfig(EnvConfig):
         if self.episode_length < 1:
             raise ValueError(f"episode_length must be at least 1 step, got {self.episode_length}.")
         h, w = self.observation_height, self.observation_width
+        joints_and_gripper = (len(get_robot_spec(self.robot, "builtin").arm_joints) + 1,)
         features = {
-            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(8,)),
-            ENV_STATE: PolicyFeature(type=FeatureType.STATE, shape=(8,)),
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=joints_and_gripper),
+            ENV_STATE: PolicyFeature(type=FeatureType.STATE, shape=joints_and_gripper),
             ENV_CAMERA_INTRINSICS: PolicyFeature(type=FeatureType.ENV, shape=CAMERA_INTRINSICS_SHAPE),
             ENV_CAMERA_EXTRINSICS: PolicyFeature(type=FeatureType.ENV, shape=CAMERA_EXTRINSICS_SHAPE),
         }
@@ -125,6 +135,8 @@ class A0TabletopEnvConfig(EnvConfig):
             kwargs["robot_source"] = self.robot_source
         if self.pixels_size is not None:
             kwargs["pixels_size"] = self.pixels_size
+        if self.wordings != "train":
+            kwargs["wordings"] = self.wordings
         return kwargs
 
 

@@ -4,12 +4,13 @@ Observation (a dict, LeRobot's raw conventions; ``obs_mode`` picks which keys):
 
 * ``pixels``: ``{"front": uint8 (H, W, 3)}`` -> ``observation.images.front``  ("rgbd", "rgb")
 * ``depth``: float32 (H, W), metres along the optical axis -> ``observation.depth``  ("rgbd")
-* ``agent_pos``: float32 (8,), 7 joint angles (rad) + gripper opening (m) -> ``observation.state``
+* ``agent_pos``: float32 (n + 1,), n joint angles (rad; 7, or 6 for the UR5e) + gripper opening (m)
+  -> ``observation.state``
 * ``camera_intrinsics``: float32 (9,), K row-major -> ``observation.camera_intrinsics``
 * ``camera_extrinsics``: float32 (16,), camera-to-world 4x4 row-major, OpenCV axes (x right,
   y down, z forward) -> ``observation.camera_extrinsics``
 
-Action: float32 (8,) = absolute joint position targets (rad, clipped to the joint limits) and a
+Action: float32 (n + 1,) = absolute joint position targets (rad, clipped to the joint limits) and a
 gripper command in [0, 1] (0 open, 1 closed; mapped onto the gripper actuator's ctrl range). Each
 env step lasts 1/fps s; the arm targets are interpolated linearly from the previous targets over
 the physics substeps (2 ms each), so a planner's joint path at the control rate is followed
@@ -48,6 +49,7 @@ from .config import CAMERA
 from .rendering import RgbdRenderer
 from .scene import DEFAULT_CAMERA, PHYSICS_TIMESTEP, CameraPlacement, scene_spec
 from .tasks import TabletopTask, TaskOracle, available_tasks, make_task
+from .wordings import WORDING_SPLITS
 
 OBS_MODES = ("rgbd", "rgb", "state")
 SETTLE_TIME = 0.1  # s of physics after building a scene, so everything rests before the first frame
@@ -69,6 +71,7 @@ class A0TabletopEnv(gym.Env):
         camera: CameraPlacement = DEFAULT_CAMERA,
         robot_source: str = "auto",
         pixels_size: int | None = None,
+        wordings: str = "train",
     ):
         if task not in available_tasks():
             raise ValueError(f"Unknown a0_tabletop task {task!r}; choose one of {available_tasks()}.")
@@ -76,6 +79,8 @@ class A0TabletopEnv(gym.Env):
             raise ValueError(f"Unknown robot {robot!r}; choose one of {available_robots()}.")
         if obs_mode not in OBS_MODES:
             raise ValueError(f"Unknown obs_mode {obs_mode!r}; choose one of {list(OBS_MODES)}.")
+        if wordings not in WORDING_SPLITS:
+            raise ValueError(f"Unknown wordings {wordings!r}; choose one of {list(WORDING_SPLITS)}.")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(
                 f"Unsupported render_mode {render_mode!r}; only 'rgb_array' (or None) is available."
@@ -88,6 +93,7 @@ class A0TabletopEnv(gym.Env):
         self.task = task
         self.robot = robot
         self.pixels_size = pixels_size
+        self.wordings = wordings  # which split of `sim.wordings` instructions come from
         self.robot_spec = get_robot_spec(robot, robot_source)  # "auto" is resolved once, here
         self.robot_source = self.robot_spec.source
         self.fps = int(fps)
@@ -149,6 +155,8 @@ class A0TabletopEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.episode = make_task(self.task, self.np_random, self.robot_spec)
+        if self.wordings != "train":
+            self.episode.reword(self.wordings)
         spec = scene_spec(self.robot, self.image_size, self.camera, source=self.robot_source)
         self.episode.build(spec)
         self.model = spec.compile()
@@ -170,16 +178,16 @@ class A0TabletopEnv(gym.Env):
         action = np.asarray(action, dtype=np.float64).reshape(-1)
         if action.shape != self.action_space.shape:
             raise ValueError(
-                f"Expected an action of shape {self.action_space.shape} (7 joint targets + 1 gripper "
-                f"command), got {action.shape}."
+                f"Expected an action of shape {self.action_space.shape} ({len(self.robot_spec.home)} joint "
+                f"targets + 1 gripper command for the {self.robot}), got {action.shape}."
             )
         if not np.all(np.isfinite(action)):
             raise ValueError(f"The action contains non-finite values: {action.tolist()}.")
         action = np.clip(action, self.action_space.low, self.action_space.high)
         start = self.data.ctrl[self._arm_actuators].copy()
-        self.data.ctrl[self._gripper_actuator] = self.robot_spec.gripper_ctrl(action[7])
+        self.data.ctrl[self._gripper_actuator] = self.robot_spec.gripper_ctrl(action[-1])
         for k in range(1, self.substeps + 1):
-            self.data.ctrl[self._arm_actuators] = start + (action[:7] - start) * (k / self.substeps)
+            self.data.ctrl[self._arm_actuators] = start + (action[:-1] - start) * (k / self.substeps)
             mujoco.mj_step(self.model, self.data)
             self.episode.after_substep(self.model, self.data)
         info = self._info()

@@ -23,6 +23,7 @@ from pathlib import Path
 from lerobot_a0.benchmarks.tabletop.results import markdown_table
 from lerobot_a0.benchmarks.tabletop.run import run
 from lerobot_a0.benchmarks.tabletop.settings import COLUMNS, DEFAULT_COLUMNS, Settings
+from lerobot_a0.robots import BENCHMARK_ROBOTS
 from lerobot_a0.sim.config import ROBOT_NAMES, TASK_NAMES
 
 COUNTS = (
@@ -58,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--columns", nargs="+", default=list(DEFAULT_COLUMNS), choices=COLUMNS)
     parser.add_argument("--tasks", nargs="+", default=list(TASK_NAMES), choices=TASK_NAMES)
-    parser.add_argument("--robots", nargs="+", default=list(ROBOT_NAMES), choices=ROBOT_NAMES)
+    parser.add_argument("--robots", nargs="+", default=list(BENCHMARK_ROBOTS), choices=ROBOT_NAMES)
     defaults = Settings(work_dir=Path("."))
     for name in COUNTS:
         parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(defaults, name))

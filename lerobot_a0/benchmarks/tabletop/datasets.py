@@ -66,8 +66,12 @@ def merge_demos(settings: Settings, robots: tuple[str, ...], output: Path) -> di
     return {"episodes": info["total_episodes"], "frames": info["total_frames"]}
 
 
-def write_pointing(settings: Settings, output: Path, robot: str = "panda") -> dict:
-    """``lerobot-a0-pointing``: ``pointing_scenes`` still scenes per task with their waypoints."""
+def write_pointing(
+    settings: Settings, output: Path, robot: str = "panda", arm_pose_std: float | None = None
+) -> dict:
+    """``lerobot-a0-pointing``: ``pointing_scenes`` still scenes per task with their waypoints;
+    ``arm_pose_std`` (rad; None: off) randomises the arm in each scene (``--randomize-arm``)."""
+    randomize = [] if arm_pose_std is None else ["--randomize-arm", f"--arm-pose-std={arm_pose_std}"]
     run_command(
         [
             executable("lerobot-a0-pointing"),
@@ -87,6 +91,7 @@ def write_pointing(settings: Settings, output: Path, robot: str = "panda") -> di
             str(HISTORY_STRIDE),
             "--replan-scenes",
             str(settings.replan_scenes),
+            *randomize,
             "--no-progress",
             *(["--resume"] if output.exists() else []),
         ],

@@ -12,9 +12,20 @@ from lerobot_a0.benchmarks.commands import executable, run_command
 from lerobot_a0.benchmarks.tabletop.settings import A0_COLUMNS, Settings
 
 
-def evaluate_cell(settings: Settings, column: str, robot: str, task: str, checkpoint: str | None) -> dict:
-    """``lerobot-eval`` of one (column, robot, task) cell on seeds eval_seed...; per-episode results."""
-    output = settings.work_dir / "eval" / column / robot / task
+def evaluate_cell(
+    settings: Settings,
+    column: str,
+    robot: str,
+    task: str,
+    checkpoint: str | None,
+    name: str | None = None,
+    wordings: str = "train",
+) -> dict:
+    """``lerobot-eval`` of one (column, robot, task) cell on seeds eval_seed...; per-episode results.
+    ``name`` (default: the column) names its output folder and log, e.g. one training run of A0's;
+    ``wordings`` picks the instructions' split (`lerobot_a0.sim.wordings`)."""
+    name = name or column
+    output = settings.work_dir / "eval" / name / robot / task
     if output.exists():
         shutil.rmtree(output)
     common = [
@@ -27,6 +38,7 @@ def evaluate_cell(settings: Settings, column: str, robot: str, task: str, checkp
         "--policy.device=cpu",
         f"--seed={settings.eval_seed}",
         f"--output_dir={output}",
+        *([f"--env.wordings={wordings}"] if wordings != "train" else []),
     ]
     planner = [f'--policy.planner_kwargs={{"robot": "{robot}", "on_failure": "hold"}}']
     if column == "oracle":
@@ -50,7 +62,7 @@ def evaluate_cell(settings: Settings, column: str, robot: str, task: str, checkp
             f"--policy.path={checkpoint}",
         ]
     run_command(
-        [executable("lerobot-eval"), *arguments, *common], settings.log(f"eval_{column}_{robot}_{task}")
+        [executable("lerobot-eval"), *arguments, *common], settings.log(f"eval_{name}_{robot}_{task}")
     )
     info = json.loads((output / "eval_info.json").read_text())
     # One task, batch size 1: episode i ran on seed eval_seed + i.
@@ -63,8 +75,11 @@ def evaluate_cell(settings: Settings, column: str, robot: str, task: str, checkp
     }
 
 
-def measure_grounding(settings: Settings, checkpoint: str) -> dict:
-    """First-frame grounding of an A0 checkpoint: ``grounding_scenes`` held-out scenes per task."""
+def measure_grounding(
+    settings: Settings, checkpoint: str, robot: str = "panda", wordings: str = "train"
+) -> dict:
+    """First-frame grounding of an A0 checkpoint: ``grounding_scenes`` held-out scenes per task, with
+    ``robot`` in view and instructions from ``wordings``."""
     from lerobot_a0.benchmarks.tabletop.grounding import (
         grounding_report,
         grounding_scenes,
@@ -77,6 +92,8 @@ def measure_grounding(settings: Settings, checkpoint: str) -> dict:
     scenes = [
         s
         for task in settings.tasks
-        for s in grounding_scenes(task, range(start, start + settings.grounding_scenes))
+        for s in grounding_scenes(
+            task, range(start, start + settings.grounding_scenes), robot=robot, wordings=wordings
+        )
     ]
     return grounding_report(scenes, predict_first_waypoints(policy, scenes))

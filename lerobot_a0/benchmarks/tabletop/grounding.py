@@ -80,8 +80,10 @@ def grounding_scenes(
     robot: str = "panda",
     image_size: tuple[int, int] = (224, 224),
     num_waypoints: int = DEFAULT_NUM_WAYPOINTS,
+    wordings: str = "train",
 ) -> list[GroundingScene]:
-    """Render the first frame of each seed of ``task`` with its target mask and ground truth."""
+    """Render the first frame of each seed of ``task`` with its target mask and ground truth, the
+    instruction worded from ``wordings`` (`lerobot_a0.sim.wordings`)."""
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ground_truth_waypoints
 
@@ -91,6 +93,7 @@ def grounding_scenes(
         observation_height=image_size[0],
         observation_width=image_size[1],
         obs_mode="rgb",
+        wordings=wordings,
     )
     scenes = []
     try:

@@ -13,6 +13,12 @@ simulator's ground truth and written in the A0 data contract as one-frame episod
 A still scene is exactly what A0 plans from at the start of an episode, where nothing has moved
 and only the words say which object is meant.
 
+``--randomize-arm`` draws each fresh scene's arm colours, link thickness and a pose near home from
+the scene's seed (`lerobot_a0.sim.arm_appearance`; ``--arm-pose-std`` rad per joint, 0: home), so
+that a model trained on one arm learns to look past it; each scene's draw is kept in the dataset's
+bookkeeping (``metadata[source_id]["arm"]``). Instructions come from the training wordings
+(`lerobot_a0.sim.wordings`); the held-out ones never appear here.
+
 ``--replan-scenes N`` adds N wipe_board scenes per robot of the state a first sweep that fell
 short leaves (the eraser released on the board, some marks wiped and no longer drawn, the arm
 backed off), labelled with the strokes over the marks that remain: what A0 sees when its action
@@ -52,6 +58,7 @@ from lerobot_a0.data.frames import shrink_frame, stored_frame_size
 from lerobot_a0.data.repair import DatasetRepairError
 from lerobot_a0.data.writer import Episode, WaypointDatasetWriter
 from lerobot_a0.robots import available_robots
+from lerobot_a0.sim.arm_appearance import DEFAULT_POSE_STD, apply_arm_appearance
 from lerobot_a0.sim.config import CAMERA
 from lerobot_a0.sim.env import A0TabletopEnv
 from lerobot_a0.sim.experts import ScriptedExpert, ground_truth_world_waypoints
@@ -62,6 +69,7 @@ logger = logging.getLogger(__name__)
 LABEL_KINDS = ("contact", "waypoints")
 # Seeds of pointing scenes start far from the demonstrations' (0...) and evaluation's (1000...).
 DEFAULT_SEED_START = 100_000
+ARM_STREAM = 7  # the arm's draws: a stream of their own beside the scene's seed and task
 REPLAN_TASK = "wipe_board"  # the task whose partial progress a replan continues
 REPLAN_SEED_OFFSET = 100_000  # replan scenes' seeds: seed_start + this + k
 SHORT_SWEEP_SHRINK = (0.3, 0.9)  # the first sweep's strokes, scaled about their centre by this much
@@ -168,6 +176,7 @@ def write_pointing_dataset(
     num_waypoints: int = DEFAULT_NUM_WAYPOINTS,
     history_stride: int | None = None,
     replan_scenes: int = 0,
+    arm_pose_std: float | None = None,
     resume: bool = False,
     progress: bool = True,
 ):
@@ -176,7 +185,8 @@ def write_pointing_dataset(
 
     ``frame_size`` stores frames shrunk to fit that model input size (see `lerobot_a0.data.frames`);
     waypoints stay normalised to the ``image_size`` frame the env renders. ``history_stride`` stores
-    the previous frame beside each scene (the scene itself: nothing has moved yet).
+    the previous frame beside each scene (the scene itself: nothing has moved yet). ``arm_pose_std``
+    (rad; None: off) randomises each fresh scene's arm, see the module's docstring.
     """
     if labels not in LABEL_KINDS:
         raise ValueError(f"labels must be one of {LABEL_KINDS}, got {labels!r}.")
@@ -204,7 +214,7 @@ def write_pointing_dataset(
                 for seed, source_id in writer.pending(
                     seeds, f"{task}-{robot}-{labels}-seed{{seed:07d}}", bar
                 ):
-                    observation, _ = env.reset(seed=seed)
+                    observation, metadata = fresh_scene(env, seed, arm_pose_std)
                     _write_scene(
                         writer,
                         env,
@@ -215,6 +225,7 @@ def write_pointing_dataset(
                         seed,
                         frame_size,
                         history_stride,
+                        metadata,
                     )
                 if task == REPLAN_TASK and replans:
                     _write_replan_scenes(
@@ -233,14 +244,36 @@ def write_pointing_dataset(
     return writer.summary
 
 
+def fresh_scene(env, seed: int, arm_pose_std: float | None) -> tuple[dict, dict | None]:
+    """The first observation of ``seed``, with the arm randomised where ``arm_pose_std`` is set
+    (its own stream per scene and task), and the metadata that records the draw."""
+    observation, _ = env.reset(seed=seed)
+    if arm_pose_std is None:
+        return observation, None
+    task_index = available_tasks().index(env.unwrapped.task)
+    appearance = apply_arm_appearance(
+        env, np.random.default_rng([seed, ARM_STREAM, task_index]), arm_pose_std
+    )
+    return env.observe(), {"arm": appearance.record()}
+
+
 def _write_scene(
-    writer, env, observation, source_id, labels, num_waypoints, seed, frame_size, history_stride
+    writer,
+    env,
+    observation,
+    source_id,
+    labels,
+    num_waypoints,
+    seed,
+    frame_size,
+    history_stride,
+    metadata=None,
 ):
     instruction, waypoints, mask = scene_label(env, labels, num_waypoints, np.random.default_rng(seed))
     frames = [_scene_frame(observation, waypoints, mask, frame_size)]
     if history_stride is not None:
         frames = previous_frames(frames, history_stride, [CAMERA])
-    writer.add_episode(Episode(source_id, instruction, frames))
+    writer.add_episode(Episode(source_id, instruction, frames, metadata))
 
 
 def _write_replan_scenes(writer, env, count, first_seed, num_waypoints, frame_size, history_stride, bar):
@@ -301,6 +334,17 @@ def main(argv: list[str] | None = None) -> int:
         default=0,
         help="wipe_board scenes after a short first sweep (needs --labels waypoints); see above",
     )
+    parser.add_argument(
+        "--randomize-arm",
+        action="store_true",
+        help="draw each scene's arm colours, link thickness and a pose near home (see above)",
+    )
+    parser.add_argument(
+        "--arm-pose-std",
+        type=float,
+        default=DEFAULT_POSE_STD,
+        help=f"with --randomize-arm: rad per joint around home (default {DEFAULT_POSE_STD}; 0: home)",
+    )
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
@@ -312,6 +356,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--scenes must be >= 1.")
     if args.replan_scenes < 0:
         parser.error("--replan-scenes must be >= 0.")
+    if args.arm_pose_std < 0:
+        parser.error("--arm-pose-std must be >= 0.")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     start = time.perf_counter()
     try:
@@ -327,6 +373,7 @@ def main(argv: list[str] | None = None) -> int:
             frame_size=args.frame_size,
             history_stride=args.history_stride,
             replan_scenes=args.replan_scenes,
+            arm_pose_std=args.arm_pose_std if args.randomize_arm else None,
             resume=args.resume,
             progress=not args.no_progress,
         )

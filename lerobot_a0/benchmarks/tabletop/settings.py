@@ -6,7 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_a0.configuration_a0 import A0_PRESETS
-from lerobot_a0.sim.config import ROBOT_NAMES, TASK_NAMES
+from lerobot_a0.robots import BENCHMARK_ROBOTS
+from lerobot_a0.sim.config import TASK_NAMES
 
 COLUMNS = ("oracle", "a0", "a0_both_robots", "diffusion", "act")
 DEFAULT_COLUMNS = ("oracle", "a0", "diffusion", "act")
@@ -23,7 +24,7 @@ class Settings:
 
     work_dir: Path
     tasks: tuple[str, ...] = TASK_NAMES
-    robots: tuple[str, ...] = ROBOT_NAMES
+    robots: tuple[str, ...] = BENCHMARK_ROBOTS
     columns: tuple[str, ...] = DEFAULT_COLUMNS
     demo_seeds: int = 30  # demonstrations per task and robot (seeds 0...)
     pointing_scenes: int = 2000  # pointing scenes per task (seeds 100000...)

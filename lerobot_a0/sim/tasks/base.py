@@ -20,6 +20,7 @@ import numpy as np
 from lerobot_a0.robots import RobotSpec
 
 from ..scene import SCENE_CONAFFINITY, SCENE_CONTYPE
+from ..wordings import instruction, wording_generator
 
 # Named colours for objects; every scene uses each colour at most once so instructions are unambiguous.
 COLORS: dict[str, tuple[float, float, float, float]] = {
@@ -232,14 +233,24 @@ class TabletopTask(ABC):
     """One randomised episode of a task; see the module docstring for the life cycle."""
 
     name: ClassVar[str]
-    phrasings: ClassVar[tuple[str, ...]]
 
     def __init__(self, rng: np.random.Generator, robot: RobotSpec):
         self.robot = robot
-        self.instruction = ""  # set by subclasses from `phrasings`
+        self.instruction = ""  # set by subclasses with `word`
 
-    def phrase(self, rng: np.random.Generator, **names: str) -> str:
-        return str(rng.choice(self.phrasings)).format(**names)
+    def word(self, rng: np.random.Generator, **facts: str) -> None:
+        """Word the instruction from the training wordings (`sim.wordings`); ``facts`` name the target
+        (``color``, and for place_object ``shape``). The wording comes from a child of ``rng``, so
+        the scene does not depend on it, and `reword` can word the same scene from another split."""
+        self._wording_seed = wording_generator(rng).bit_generator.seed_seq
+        self._wording_facts = facts
+        self.reword("train")
+
+    def reword(self, split: str) -> None:
+        """Word this scene's instruction from ``split`` ("train" or "heldout"); deterministic per scene."""
+        self.instruction = instruction(
+            self.name, np.random.default_rng(self._wording_seed), split, **self._wording_facts
+        )
 
     @abstractmethod
     def build(self, spec: mujoco.MjSpec) -> None:

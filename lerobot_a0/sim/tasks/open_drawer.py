@@ -29,12 +29,6 @@ PULL_FRACTION = 0.7  # the oracle pulls this far
 
 class OpenDrawer(TabletopTask):
     name = "open_drawer"
-    phrasings = (
-        "open the {color} drawer",
-        "pull the {color} drawer open",
-        "pull out the drawer of the {color} cabinet",
-        "open the drawer of the {color} cabinet",
-    )
 
     def __init__(self, rng: np.random.Generator, robot: RobotSpec, num_distractors: tuple[int, int] = (0, 2)):
         super().__init__(rng, robot)
@@ -57,7 +51,7 @@ class OpenDrawer(TabletopTask):
         count = int(rng.integers(num_distractors[0], num_distractors[1] + 1))
         obstacles = [(center, 0.2), (handle, 0.08), (pulled, 0.1)]
         self.distractors = distractor_objects(rng, colors[1:], count, obstacles)
-        self.instruction = self.phrase(rng, color=self.color)
+        self.word(rng, color=self.color)
 
     def build(self, spec: mujoco.MjSpec) -> None:
         hx, hy, h = CABINET_HALF_DEPTH, CABINET_HALF_WIDTH, CABINET_HEIGHT

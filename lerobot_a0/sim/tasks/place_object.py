@@ -28,13 +28,6 @@ RESTING_SPEED = 0.05  # m/s
 
 class PlaceObject(TabletopTask):
     name = "place_object"
-    phrasings = (
-        "put the {object} on the plate",
-        "place the {object} onto the plate",
-        "pick up the {object} and put it on the plate",
-        "move the {object} to the plate",
-        "set the {object} down on the plate",
-    )
 
     def __init__(self, rng: np.random.Generator, robot: RobotSpec, num_distractors: tuple[int, int] = (1, 2)):
         super().__init__(rng, robot)
@@ -51,7 +44,7 @@ class PlaceObject(TabletopTask):
             obj.xy = center
         self.plate_rgba = [0.92, 0.92, 0.88, 1.0] if rng.random() < 0.5 else [0.75, 0.85, 0.95, 1.0]
         self.target = self.objects[0]
-        self.instruction = self.phrase(rng, object=self.target.name)
+        self.word(rng, color=self.target.color, shape=self.target.shape)
 
     def build(self, spec: mujoco.MjSpec) -> None:
         plate = spec.worldbody.add_body(name="plate", pos=[*self.plate_xy, 0.0])

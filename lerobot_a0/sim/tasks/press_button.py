@@ -26,12 +26,6 @@ SPRING_PRELOAD = 0.005  # m the spring is compressed at rest
 
 class PressButton(TabletopTask):
     name = "press_button"
-    phrasings = (
-        "press the {color} button",
-        "push the {color} button",
-        "push down the {color} button",
-        "press down on the {color} button",
-    )
 
     def __init__(
         self,
@@ -48,7 +42,7 @@ class PressButton(TabletopTask):
         objects = int(rng.integers(num_distractor_objects[0], num_distractor_objects[1] + 1))
         obstacles = [(c, HOUSING_RADIUS + 0.03) for c in self.centers]
         self.distractors = distractor_objects(rng, colors[count:], objects, obstacles)
-        self.instruction = self.phrase(rng, color=self.colors[0])
+        self.word(rng, color=self.colors[0])
 
     @property
     def cap_rest_top(self) -> float:

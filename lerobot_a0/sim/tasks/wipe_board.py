@@ -38,12 +38,6 @@ PRESS_DEPTH = 0.002  # the oracle path pushes the eraser this far into the board
 
 class WipeBoard(TabletopTask):
     name = "wipe_board"
-    phrasings = (
-        "wipe the marks off the board with the {color} eraser",
-        "use the {color} eraser to clean the board",
-        "erase the marks on the board with the {color} eraser",
-        "wipe the board clean using the {color} eraser",
-    )
 
     def __init__(self, rng: np.random.Generator, robot: RobotSpec, num_distractors: tuple[int, int] = (0, 1)):
         super().__init__(rng, robot)
@@ -65,7 +59,7 @@ class WipeBoard(TabletopTask):
         self.distractors = distractor_objects(
             rng, colors[1:], int(rng.integers(num_distractors[0], num_distractors[1] + 1)), obstacles
         )
-        self.instruction = self.phrase(rng, color=self.color)
+        self.word(rng, color=self.color)
 
     @property
     def board_top(self) -> float:
