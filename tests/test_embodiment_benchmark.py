@@ -124,6 +124,8 @@ def test_a_tiny_run_end_to_end_on_the_ur5e_resumes(tmp_path):
         "2",
         "--episodes",
         "1",
+        "--oracle-episodes",
+        "1",
         "--grounding-scenes",
         "2",
     ]

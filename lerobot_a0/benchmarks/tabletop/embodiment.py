@@ -1,5 +1,7 @@
-"""`lerobot-a0-embodiment`: is A0 embodiment-agnostic in fact? Several training runs of the Panda
-recipe, each evaluated on the Panda, on arms no training scene shows, and on held-out wordings.
+"""`lerobot-a0-embodiment`: A0's Panda recipe over several training runs, on arms and words it never saw.
+
+Is A0 embodiment-agnostic in fact? Each training run of the Panda recipe is evaluated on the Panda,
+on arms no training scene shows, and with held-out wordings.
 
 One pointing set of Panda scenes (the closed loop's recipe, with the arm's looks and pose
 randomised per scene unless ``--no-randomize-arm``) trains A0 once per ``--seeds`` entry. Each run
@@ -47,10 +49,13 @@ class EmbodimentSettings(Settings):
     arm_pose_std: float | None = DEFAULT_POSE_STD
     robots: tuple[str, ...] = DEFAULT_ROBOTS
     episodes: int = 20
+    oracle_episodes: int = 50  # the oracle is cheap: its ceiling is measured on more seeds
     columns: tuple[str, ...] = ("a0",)
 
     def __post_init__(self):
         super().__post_init__()
+        if self.oracle_episodes < 1:
+            raise ValueError(f"oracle_episodes must be >= 1, got {self.oracle_episodes}.")
         if not self.seeds or len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"seeds must be distinct and at least one, got {list(self.seeds)}.")
         if self.robots[0] != TRAIN_ROBOT:
@@ -60,6 +65,9 @@ class EmbodimentSettings(Settings):
         unknown = [r for r in self.robots if r not in available_robots()]
         if unknown:
             raise ValueError(f"Unknown robot(s) {unknown}; choose from {available_robots()}.")
+
+    def episodes_of(self, column: str) -> int:
+        return self.oracle_episodes if column == "oracle" else self.episodes
 
     @property
     def other_robots(self) -> tuple[str, ...]:
@@ -208,6 +216,7 @@ def results_json(settings: EmbodimentSettings, state: dict) -> dict:
         },
         "oracle": _cells(state, "eval/oracle", settings.other_robots, settings.tasks),
         "episodes_per_cell": settings.episodes,
+        "oracle_episodes_per_cell": settings.oracle_episodes,
         "eval_seeds": [settings.eval_seed, settings.eval_seed + settings.episodes - 1],
         "grounding_seeds": [settings.eval_seed, settings.eval_seed + settings.grounding_scenes - 1],
         "settings": {
@@ -279,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
         "replan_scenes",
         "pointing_steps",
         "episodes",
+        "oracle_episodes",
         "eval_seed",
         "grounding_scenes",
         "batch_size",
