@@ -7,7 +7,7 @@ import pytest
 from lerobot_a0.benchmarks.tabletop.pointing import ARM_STREAM, write_pointing_dataset
 from lerobot_a0.camera import transform_points
 from lerobot_a0.data.contract import ENV_DEPTH, ENV_PIXELS
-from lerobot_a0.data.writer import load_bookkeeping
+from lerobot_a0.data.writer import load_bookkeeping, load_metadata
 from lerobot_a0.sim.arm_appearance import MIN_CLEARANCE, OCCLUSION_TOLERANCE, apply_arm_appearance
 from lerobot_a0.sim.env import A0TabletopEnv
 from lerobot_a0.sim.experts import ground_truth_waypoints
@@ -80,12 +80,12 @@ def test_the_pointing_set_records_each_scene_draw(tmp_path, env):
         arm_pose_std=0.25,
         progress=False,
     )
-    bookkeeping = load_bookkeeping(output)
-    assert set(bookkeeping["metadata"]) == set(bookkeeping["source_ids"])
-    record = bookkeeping["metadata"]["place_object-panda-waypoints-seed0100000"]["arm"]
+    metadata = load_metadata(output)
+    assert set(metadata) == set(load_bookkeeping(output)["source_ids"])
+    record = metadata["place_object-panda-waypoints-seed0100000"]["arm"]
     env.reset(seed=100000)
     task_index = 0  # place_object's place in the task list
     redrawn = apply_arm_appearance(env, np.random.default_rng([100000, ARM_STREAM, task_index])).record()
     assert record == redrawn
-    press = bookkeeping["metadata"]["press_button-panda-waypoints-seed0100000"]["arm"]
+    press = metadata["press_button-panda-waypoints-seed0100000"]["arm"]
     assert press != record  # each task draws its own arm for the same seed

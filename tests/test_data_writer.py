@@ -5,9 +5,11 @@ import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
 from lerobot_a0.data import (
+    METADATA_FILE,
     Episode,
     EpisodeError,
     WaypointDatasetWriter,
+    load_metadata,
     load_split,
     split_of,
     waypoint_features,
@@ -137,3 +139,21 @@ def test_missing_instruction_is_reported(tmp_path):
         episode = next(iter(synthetic_episodes(1)))
         writer.add_episode(Episode("no-task", "  ", episode.frames))
     assert writer.summary.failed == {"no-task": "the episode has no instruction (empty task)"}
+
+
+def test_episode_metadata_survives_a_torn_line_and_a_rewrite(tmp_path):
+    root = tmp_path / "ds"
+    episodes = list(synthetic_episodes(3, seed=2))
+    with WaypointDatasetWriter(root, REPO_ID, 10, _features()) as writer:
+        for i, episode in enumerate(episodes[:2]):
+            writer.add_episode(Episode(episode.source_id, episode.task, episode.frames, {"draw": i}))
+    lines = root / METADATA_FILE
+    # a kill mid-append tears the last line, and a kill before listing leaves a spare one
+    with open(lines, "a") as handle:
+        handle.write(json.dumps({"source_id": "never-listed", "draw": 9}) + '\n{"source_id": "torn", "dr')
+    assert load_metadata(root) == {episodes[0].source_id: {"draw": 0}, episodes[1].source_id: {"draw": 1}}
+    lines.write_text('{"broken\n' + lines.read_text())
+    with pytest.raises(
+        ValueError, match=r"a0_metadata.jsonl line 1 is corrupt \(not JSON\); delete the file"
+    ):
+        load_metadata(root)

@@ -23,10 +23,12 @@ from .waypoints import (
     waypoints_from_track,
 )
 from .writer import (
+    METADATA_FILE,
     Episode,
     EpisodeError,
     WaypointDatasetWriter,
     WriteSummary,
+    load_metadata,
     load_split,
     split_of,
     write_waypoint_dataset,
@@ -37,6 +39,7 @@ __all__ = [
     "CAMERA_EXTRINSICS",
     "CAMERA_INTRINSICS",
     "IMAGES_PREFIX",
+    "METADATA_FILE",
     "STATE",
     "TASK",
     "WAYPOINTS",
@@ -49,6 +52,7 @@ __all__ = [
     "WriteSummary",
     "camera_names",
     "image_key",
+    "load_metadata",
     "load_split",
     "original_image_size",
     "record_original_image_size",

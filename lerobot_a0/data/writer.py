@@ -9,7 +9,9 @@ train/test split.
 Bookkeeping lives next to LeRobot's own metadata, in ``meta/a0_episodes.json``:
 ``{"source_ids": [...], "split": {"train": [episode_index, ...], "test": [...]}, "test_fraction": 0.2}``.
 Episode ``i`` of the LeRobot dataset is ``source_ids[i]``. Train on the train split with
-``--dataset.episodes='[...]'`` (see `load_split`).
+``--dataset.episodes='[...]'`` (see `load_split`). Per-episode metadata (`Episode.metadata`, e.g. a
+scene's randomisation) is appended to ``meta/a0_metadata.jsonl``, one line per episode, so that
+writing it does not grow with the dataset (`load_metadata`).
 
 Every saved episode is durable at once: its data and episodes rows sit in files of their own,
 closed before the next episode starts, so a killed process (SIGKILL, the OOM killer) loses at
@@ -28,13 +30,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import write_json_atomically
+from ..files import append_json_line, read_json_lines, write_json_atomically
 from .contract import TASK, WAYPOINTS, WAYPOINTS_MASK, validate_waypoints
 from .episode_files import INFO_BACKUP_FILE, INFO_FIELDS_NOT_BACKED_UP, INFO_FILE, consolidate_episode_files
 
 logger = logging.getLogger(__name__)
 
 BOOKKEEPING_FILE = "meta/a0_episodes.json"
+METADATA_FILE = "meta/a0_metadata.jsonl"
 DEFAULT_TEST_FRACTION = 0.2
 # A file-size limit (MB) below any file's size: LeRobot then starts new files for every episode.
 ONE_EPISODE_PER_FILE_MB = 1e-6
@@ -50,7 +53,7 @@ class Episode:
 
     Each frame is a dict with every feature of the dataset (the frame's own ``task`` key, if
     present, overrides the episode's instruction). ``metadata`` (JSON-ready) is kept per source id
-    in the bookkeeping file, written with the episode (`load_bookkeeping(root)["metadata"]`).
+    (`load_metadata`).
     """
 
     source_id: str
@@ -102,6 +105,19 @@ def load_bookkeeping(root: str | Path) -> dict:
         raise ValueError(
             f"{path} is corrupt ({err}); delete it and rerun the conversion without --resume."
         ) from err
+
+
+def load_metadata(root: str | Path) -> dict[str, dict]:
+    """Each written episode's `Episode.metadata`, by source id (episodes written without any are
+    absent). Lines of episodes a kill left unlisted, or that a resume wrote again, do not count
+    twice: the listed episodes' latest line wins."""
+    listed = set(load_bookkeeping(root)["source_ids"])
+    by_id = {}
+    for record in read_json_lines(Path(root) / METADATA_FILE):
+        source_id = record.pop("source_id")
+        if source_id in listed:
+            by_id[source_id] = record
+    return by_id
 
 
 def load_split(root: str | Path, split: str) -> list[int]:
@@ -283,13 +299,13 @@ class WaypointDatasetWriter:
                 self.dataset.clear_episode_buffer()
             return self._fail(episode.source_id, err)
         self._close_episode_files()
+        if episode.metadata is not None:  # before the episode is listed: a kill between leaves a spare line
+            append_json_line(self.root / METADATA_FILE, {"source_id": episode.source_id, **episode.metadata})
         index = len(self.bookkeeping["source_ids"])
         self.bookkeeping["source_ids"].append(episode.source_id)
         self.bookkeeping["split"][split_of(episode.source_id, self._test_fraction, self._split_seed)].append(
             index
         )
-        if episode.metadata is not None:
-            self.bookkeeping.setdefault("metadata", {})[episode.source_id] = dict(episode.metadata)
         write_json_atomically(self.root / BOOKKEEPING_FILE, self.bookkeeping)
         self._back_up_info()
         self._done.add(episode.source_id)

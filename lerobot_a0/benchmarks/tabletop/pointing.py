@@ -15,9 +15,9 @@ and only the words say which object is meant.
 
 ``--randomize-arm`` draws each fresh scene's arm colours, link thickness and a pose near home from
 the scene's seed (`lerobot_a0.sim.arm_appearance`; ``--arm-pose-std`` rad per joint, 0: home), so
-that a model trained on one arm learns to look past it; each scene's draw is kept in the dataset's
-bookkeeping (``metadata[source_id]["arm"]``). Instructions come from the training wordings
-(`lerobot_a0.sim.wordings`); the held-out ones never appear here.
+that a model trained on one arm learns to look past it; each scene's draw is kept in the dataset
+(`lerobot_a0.data.writer.load_metadata`: ``[source_id]["arm"]``). Instructions come from the
+training wordings (`lerobot_a0.sim.wordings`); the held-out ones never appear here.
 
 ``--replan-scenes N`` adds N wipe_board scenes per robot of the state a first sweep that fell
 short leaves (the eraser released on the board, some marks wiped and no longer drawn, the arm
