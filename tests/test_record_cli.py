@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from lerobot_a0.benchmarks.tabletop.record import frame_labels, main, source_id
+from lerobot_a0.sim.tasks.base import COLORS
+from lerobot_a0.sim.wordings import all_instructions
 
 
 def _load(root):
@@ -66,7 +68,8 @@ def test_record_writes_resumes_and_refuses_to_overwrite(tmp_path, capsys):
         assert key in dataset.meta.features
     assert dataset.meta.features["observation.waypoints"]["shape"] == (5, 2)
     first = dataset[0]
-    assert "button" in first["task"]
+    # the episode's own instruction, worded from the training split
+    assert any(first["task"] in all_instructions("press_button", "train", color=color) for color in COLORS)
     assert first["observation.images.front"].shape == (3, 224, 224)
 
     # Frame 0's label is the expert's ground truth as executed, and the actions are the plan.
