@@ -136,6 +136,7 @@ def test_a_tiny_run_end_to_end_on_the_ur5e_resumes(tmp_path):
     assert [run["seed"] for run in first["runs"]] == [1]
     assert set(first["runs"][0]) >= {"panda", "ur5e", "heldout_wordings", "grounding"}
     assert first["oracle"]["ur5e"]["press_button"] == 1.0
+    assert (tmp_path / "work" / "gifs" / "a0_ur5e_press_button.gif").stat().st_size > 0
     subprocess.run([*command, "--seeds", "1", "2"], check=True, env=env, timeout=900)
     state = json.loads((tmp_path / "work" / "state.json").read_text())
     assert "train/a0_seed2" in state

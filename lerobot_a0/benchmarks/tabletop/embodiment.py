@@ -30,6 +30,7 @@ from lerobot_a0.benchmarks.stages import Stage, StageState, run_stages
 from lerobot_a0.benchmarks.tabletop import columns
 from lerobot_a0.benchmarks.tabletop.datasets import write_pointing
 from lerobot_a0.benchmarks.tabletop.evaluation import evaluate_cell, measure_grounding
+from lerobot_a0.benchmarks.tabletop.failures import write_gif
 from lerobot_a0.benchmarks.tabletop.settings import Settings
 from lerobot_a0.robots import available_robots
 from lerobot_a0.sim.arm_appearance import DEFAULT_POSE_STD
@@ -95,14 +96,18 @@ def _grounding(settings, seed: int, robot: str, wordings: str, results) -> dict:
     return measure_grounding(settings, _checkpoint(seed, results), robot=robot, wordings=wordings)
 
 
+def _gif(settings, seed: int, robot: str, task: str, results) -> str:
+    return write_gif(settings, _checkpoint(seed, results), robot, task)
+
+
 def _oracle(settings, robot: str, task: str, results) -> dict:
     return evaluate_cell(settings, "oracle", robot, task, None)
 
 
 def embodiment_stages(settings: EmbodimentSettings) -> list[Stage]:
-    """The pointing set, then per run its training, its grounding and its Panda and Kinova-style
-    cells; the oracle on the other arms; then each run on those arms (last, so the runs are trained
-    and measured on the Panda first)."""
+    """The pointing set, then per run its training, its grounding and its cells on the first two
+    arms; the oracle on the arms that are not the Panda; each run on the arms after the first two;
+    last, one GIF per arm and task of the first run (``<work-dir>/gifs``)."""
     pointing = settings.work_dir / "data" / "pointing"
     stages = [
         Stage(
@@ -137,6 +142,12 @@ def embodiment_stages(settings: EmbodimentSettings) -> list[Stage]:
                 )
                 for task in settings.tasks
             ]
+    # One GIF per arm and task of the first run: its first held-out episode, waypoints drawn.
+    for robot in settings.robots:
+        stages += [
+            Stage(f"gif/{robot}/{task}", partial(_gif, settings, settings.seeds[0], robot, task))
+            for task in settings.tasks
+        ]
     return stages
 
 
