@@ -10,6 +10,7 @@ from lerobot_a0.benchmarks.metaworld.run import (
     PUBLISHED,
     Settings,
     build_results,
+    checkpoint_every,
     main,
     per_task_successes,
     results_table,
@@ -176,3 +177,8 @@ def test_every_column_runs_end_to_end_on_one_task_and_resumes(tmp_path):
         isinstance(reason, str) and reason for reason in reasons.values()
     )
     assert run(settings, tmp_path / "metaworld.json") == results  # every stage done: nothing reruns
+
+
+def test_a_short_training_run_still_checkpoints_four_times():
+    # The diffusion's budget gave 319 steps, under the 500-step interval: it had only its last checkpoint.
+    assert checkpoint_every(319) == 79 and checkpoint_every(2000) == 500 and checkpoint_every(3) == 1

@@ -132,6 +132,12 @@ def write_scenes_stage(settings: Settings) -> dict:
     }
 
 
+def checkpoint_every(steps: int) -> int:
+    """Steps between a run's checkpoints: every `SAVE_EVERY`, and at least four times a run, so that
+    a short run (the diffusion's budget gave 319 steps) killed half-way resumes from its middle."""
+    return min(SAVE_EVERY, max(1, steps // 4))
+
+
 def train_a0_stage(settings: Settings, scenes: dict, run: str = "a0", seed: int = FIRST_SEED) -> dict:
     return train(
         settings.work_dir / "train" / run,
@@ -145,7 +151,7 @@ def train_a0_stage(settings: Settings, scenes: dict, run: str = "a0", seed: int 
         ],
         settings.steps,
         batch_size=settings.batch_size,
-        save_freq=SAVE_EVERY,
+        save_freq=checkpoint_every(settings.steps),
         log=settings.log(f"train_{run}"),
     )
 
@@ -199,7 +205,7 @@ def train_diffusion_stage(settings: Settings, demonstrations: dict) -> dict:
         ],
         steps,
         batch_size=settings.batch_size,
-        save_freq=SAVE_EVERY,
+        save_freq=checkpoint_every(steps),
         log=settings.log("train_diffusion"),
     )
     return {**result, "budget_s": round(budget, 1)}
