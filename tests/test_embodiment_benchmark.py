@@ -56,8 +56,9 @@ def test_stages_train_and_measure_every_run_on_every_arm(tmp_path):
         assert f"train/a0_seed{seed}" in names and f"grounding/a0_seed{seed}/heldout" in names
         for robot in settings.robots:
             assert {f"eval/a0_seed{seed}/{robot}/{task}" for task in TASKS} <= set(names)
-    # the runs are trained and measured on the benchmark's arms before the UR5e's cells
-    assert names.index("train/a0_seed2") < names.index("eval/a0_seed1/ur5e/press_button")
+    # each run is measured on every arm before the next run trains; the oracle needs no training
+    assert names.index("eval/a0_seed1/ur5e/press_button") < names.index("train/a0_seed2")
+    assert names.index("eval/oracle/ur5e/press_button") < names.index("train/a0_seed1")
     assert "eval/oracle/panda/press_button" not in names and "eval/oracle/ur5e/press_button" in names
 
 

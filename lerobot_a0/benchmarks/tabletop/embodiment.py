@@ -105,15 +105,20 @@ def _oracle(settings, robot: str, task: str, results) -> dict:
 
 
 def embodiment_stages(settings: EmbodimentSettings) -> list[Stage]:
-    """The pointing set, then per run its training, its grounding and its cells on the first two
-    arms; the oracle on the arms that are not the Panda; each run on the arms after the first two;
-    last, one GIF per arm and task of the first run (``<work-dir>/gifs``)."""
+    """The pointing set, the oracle on the arms that are not the Panda (it needs no training), then
+    per run its training, its grounding and its cells on every arm, so that each run is complete
+    before the next starts; last, one GIF per arm and task of the first run (``<work-dir>/gifs``)."""
     pointing = settings.work_dir / "data" / "pointing"
     stages = [
         Stage(
             "pointing", lambda results: write_pointing(settings, pointing, TRAIN_ROBOT, settings.arm_pose_std)
         )
     ]
+    for robot in settings.other_robots:
+        stages += [
+            Stage(f"eval/oracle/{robot}/{task}", partial(_oracle, settings, robot, task))
+            for task in settings.tasks
+        ]
     for seed in settings.seeds:
         name = run_name(seed)
         stages.append(Stage(f"train/{name}", partial(_train, settings, seed, pointing)))
@@ -124,22 +129,9 @@ def embodiment_stages(settings: EmbodimentSettings) -> list[Stage]:
             stages.append(
                 Stage(f"grounding/{name}/{robot}", partial(_grounding, settings, seed, robot, "train"))
             )
-        for robot in settings.robots[:2]:
+        for robot in settings.robots:
             stages += [
                 Stage(f"eval/{name}/{robot}/{task}", partial(_evaluate, settings, seed, robot, task))
-                for task in settings.tasks
-            ]
-    for robot in settings.other_robots:
-        stages += [
-            Stage(f"eval/oracle/{robot}/{task}", partial(_oracle, settings, robot, task))
-            for task in settings.tasks
-        ]
-    for seed in settings.seeds:
-        for robot in settings.robots[2:]:
-            stages += [
-                Stage(
-                    f"eval/{run_name(seed)}/{robot}/{task}", partial(_evaluate, settings, seed, robot, task)
-                )
                 for task in settings.tasks
             ]
     # One GIF per arm and task of the first run: its first held-out episode, waypoints drawn.
