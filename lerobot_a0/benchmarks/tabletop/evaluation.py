@@ -19,11 +19,9 @@ def evaluate_cell(
     task: str,
     checkpoint: str | None,
     name: str | None = None,
-    wordings: str = "train",
 ) -> dict:
     """``lerobot-eval`` of one (column, robot, task) cell on seeds eval_seed...; per-episode results.
-    ``name`` (default: the column) names its output folder and log, e.g. one training run of A0's;
-    ``wordings`` picks the instructions' split (`lerobot_a0.sim.wordings`)."""
+    ``name`` (default: the column) names its output folder and log, e.g. one training run of A0's."""
     name = name or column
     output = settings.work_dir / "eval" / name / robot / task
     if output.exists():
@@ -38,7 +36,6 @@ def evaluate_cell(
         "--policy.device=cpu",
         f"--seed={settings.eval_seed}",
         f"--output_dir={output}",
-        *([f"--env.wordings={wordings}"] if wordings != "train" else []),
     ]
     planner = [f'--policy.planner_kwargs={{"robot": "{robot}", "on_failure": "hold"}}']
     if column == "oracle":
