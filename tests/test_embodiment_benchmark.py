@@ -75,6 +75,7 @@ def test_results_give_each_run_and_the_mean_and_min_over_runs(tmp_path):
     assert results["min"]["ur5e"] == dict.fromkeys(TASKS, 0.0)
     assert results["heldout_wordings"] == dict.fromkeys(TASKS, 0.5)
     assert results["oracle"]["ur5e"] == dict.fromkeys(TASKS, 1.0)
+    assert results["oracle_episodes"]["ur5e"] == dict.fromkeys(TASKS, 2)
     assert results["runs"][0]["failures"]["ur5e/press_button"] == ["7001"]
     rates_everywhere = [v for run in results["runs"] for r in settings.robots for v in run[r].values()]
     assert all(0.0 <= v <= 1.0 for v in rates_everywhere)

@@ -218,8 +218,16 @@ def results_json(settings: EmbodimentSettings, state: dict) -> dict:
             task: float(np.mean([h[task] for h in heldout])) for task in settings.tasks if heldout
         },
         "oracle": _cells(state, "eval/oracle", settings.other_robots, settings.tasks),
+        # counted from each cell's episodes: a cell kept from an earlier run may have had more
+        "oracle_episodes": {
+            robot: {
+                task: len(state[f"eval/oracle/{robot}/{task}"]["successes"])
+                for task in settings.tasks
+                if f"eval/oracle/{robot}/{task}" in state
+            }
+            for robot in settings.other_robots
+        },
         "episodes_per_cell": settings.episodes,
-        "oracle_episodes_per_cell": settings.oracle_episodes,
         "eval_seeds": [settings.eval_seed, settings.eval_seed + settings.episodes - 1],
         "grounding_seeds": [settings.eval_seed, settings.eval_seed + settings.grounding_scenes - 1],
         "settings": {
