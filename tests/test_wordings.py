@@ -73,3 +73,28 @@ def test_unknown_wordings_are_refused_with_the_choices():
         A0TabletopEnvConfig(wordings="novel")
     assert A0TabletopEnvConfig(wordings="heldout").gym_kwargs["wordings"] == "heldout"
     assert "wordings" not in A0TabletopEnvConfig().gym_kwargs
+
+
+# What the planner must read from every wording of a task: its interaction, and the height rule of
+# its post-contact waypoints (the keyword rules standing in for the paper's VLM prompt).
+EXPECTED_PLAN = {
+    "place_object": ("grasp", "above_target"),
+    "open_drawer": ("grasp", "at_contact_level"),
+    "press_button": ("press", "at_contact_level"),
+    "wipe_board": ("grasp", "at_target_level"),
+}
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_the_planner_reads_every_wording_of_a_task_alike(task):
+    from lerobot_a0.planner.execution import ActionExecutionPlanner
+    from lerobot_a0.planner.heights import HeightQuery, RuleBasedHeightChooser
+
+    planner, chooser = ActionExecutionPlanner(robot="panda"), RuleBasedHeightChooser()
+    interaction, level = EXPECTED_PLAN[task]
+    for facts in _facts(task)[:2]:
+        for split in ("train", "heldout"):
+            for text in all_instructions(task, split, **facts):
+                assert planner.interaction_for(text) == interaction, text
+                query = HeightQuery(text, interaction, np.zeros(3), 0.0, np.zeros((4, 3)))
+                assert chooser.choose(query)[0].value == level, text

@@ -56,7 +56,10 @@ logger = logging.getLogger(__name__)
 
 DEFAULT_FPS = 10  # the a0_tabletop env's default control rate
 
-_PRESS_WORDS = re.compile(r"\b(press|push|button|poke|tap)\w*", re.IGNORECASE)
+# Pressing verbs and what one presses (the tabletop wordings', `sim/wordings.py`, all map here).
+_PRESS_WORDS = re.compile(
+    r"\b(press|push|button|switch|poke|tap|hit|click|punch|depress|activat)\w*", re.IGNORECASE
+)
 
 # What kind of failure a `PlanningError` is: nothing to grasp at the contact point (or no grasp
 # there the arm can execute), a pose the IK cannot reach or follow, or no motion at all.

@@ -50,8 +50,8 @@ class HeightChooser(ABC):
         """One level per row of ``query.surface_points``."""
 
 
-_PLANAR = re.compile(r"\b(open|close|pull|push|slide|drag|drawer|press|shove)\w*", re.IGNORECASE)
-_ON_SURFACE = re.compile(r"\b(wipe|wiping|clean|erase|scrub|rub|polish)\w*", re.IGNORECASE)
+_PLANAR = re.compile(r"\b(open|close|pull|push|slide|drag|draw|tug|yank|press|shove)\w*", re.IGNORECASE)
+_ON_SURFACE = re.compile(r"\b(wipe|wiping|clean|erase|scrub|rub|polish|marks|writing)\w*", re.IGNORECASE)
 
 
 class RuleBasedHeightChooser(HeightChooser):
