@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-from lerobot_a0.camera import transform_points
+from lerobot_a0.camera import project
 from lerobot_a0.data.contract import ENV_DEPTH
 
 MAX_POSE_DRAWS = 10
@@ -88,19 +88,16 @@ def _robot_geoms(model: mujoco.MjModel, robot: str) -> dict[str, list[int]]:
     return parts
 
 
-def _set_looks(env, appearance: ArmAppearance) -> None:
+def _set_looks(env, link_rgb, housing_rgb, gripper_rgb, radius_scale: float) -> None:
+    """Recolour the arm's parts and scale its links' radii (the fields of `draw_colours`)."""
     model = env.model
     parts = _robot_geoms(model, env.robot)
-    for part, rgb in (
-        ("link", appearance.link_rgb),
-        ("housing", appearance.housing_rgb),
-        ("gripper", appearance.gripper_rgb),
-    ):
+    for part, rgb in (("link", link_rgb), ("housing", housing_rgb), ("gripper", gripper_rgb)):
         for g in parts[part]:
             model.geom_rgba[g, :3] = rgb
     for g in parts["link"] + parts["housing"]:
         if model.geom_type[g] in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
-            model.geom_size[g, 0] *= appearance.radius_scale
+            model.geom_size[g, 0] *= radius_scale
 
 
 def _set_pose(env, joint_offsets) -> None:
@@ -108,20 +105,26 @@ def _set_pose(env, joint_offsets) -> None:
     mujoco.mj_forward(env.model, env.data)
 
 
-def _pose_is_clear(env, contact_point: np.ndarray) -> bool:
+def _contact_in_view(env, contact_point: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """The contact point's pixel (column, row; None outside the frame) and its depth along the
+    optical axis: the camera does not move with the arm, so one projection serves every pose."""
+    pixels, depths = project(contact_point[None], env.camera_intrinsics, env.camera_extrinsics)
+    pixel = np.round(pixels[0]).astype(int)
+    height, width = env.image_size
+    inside = 0 <= pixel[0] < width and 0 <= pixel[1] < height
+    return (pixel if inside else None), float(depths[0])
+
+
+def _pose_is_clear(env, contact_pixel: np.ndarray | None, contact_depth: float) -> bool:
     """The hand and TCP above the table, and the contact point not hidden behind the arm."""
     spec, model, data = env.robot_spec, env.model, env.data
     heights = (data.site_xpos[model.site(spec.tcp_site).id][2], data.xpos[model.body(spec.hand_body).id][2])
     if min(heights) < MIN_CLEARANCE:
         return False
-    observation = env.observe()
-    depth = observation[ENV_DEPTH]
-    pixel = np.round(env.project_points(contact_point[None])[0]).astype(int)
-    height, width = depth.shape
-    if not (0 <= pixel[0] < width and 0 <= pixel[1] < height):
+    if contact_pixel is None:
         return True  # outside the frame: nothing to hide (the labels say so themselves)
-    camera_depth = transform_points(np.linalg.inv(env.camera_extrinsics), contact_point[None])[0, 2]
-    return bool(depth[pixel[1], pixel[0]] >= camera_depth - OCCLUSION_TOLERANCE)
+    depth = env.observe()[ENV_DEPTH]
+    return bool(depth[contact_pixel[1], contact_pixel[0]] >= contact_depth - OCCLUSION_TOLERANCE)
 
 
 def apply_arm_appearance(env, rng: np.random.Generator, pose_std: float = DEFAULT_POSE_STD) -> ArmAppearance:
@@ -133,13 +136,15 @@ def apply_arm_appearance(env, rng: np.random.Generator, pose_std: float = DEFAUL
             f"arm randomisation checks occlusion with depth: use obs_mode 'rgbd', not {env.obs_mode!r}."
         )
     colours = draw_colours(rng)
-    _set_looks(env, ArmAppearance(joint_offsets=(), **colours))
-    contact_point = np.asarray(env.task_oracle().contact_point, dtype=float)
+    _set_looks(env, **colours)
+    contact_pixel, contact_depth = _contact_in_view(
+        env, np.asarray(env.task_oracle().contact_point, dtype=float)
+    )
     offsets = (0.0,) * len(env.robot_spec.home)
     for _ in range(MAX_POSE_DRAWS if pose_std > 0 else 0):
         candidate = draw_joint_offsets(rng, env.robot_spec, pose_std)
         _set_pose(env, candidate)
-        if _pose_is_clear(env, contact_point):
+        if _pose_is_clear(env, contact_pixel, contact_depth):
             offsets = candidate
             break
     _set_pose(env, offsets)
