@@ -51,6 +51,9 @@ def test_grounding_report_counts_hits_per_task():
     report = grounding_report(scenes, predictions)["press_button"]
     assert (report["hits"], report["scenes"], report["hit_rate"]) == (2, 4, 0.5)
     assert report["median_contact_error_px"] == pytest.approx(2.5)
+    assert [m["seed"] for m in report["misses"]] == [2, 3]
+    assert [m["off_px"] for m in report["misses"]] == [3.0, 8.0]
+    assert report["misses"][0]["instruction"] == "press the red button"
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -135,22 +135,28 @@ def grounding_report(
     scenes: list[GroundingScene], predictions: np.ndarray, tolerance_px: float = DEFAULT_TOLERANCE_PX
 ) -> dict:
     """Per task: share of first frames whose predicted contact point lies on the named object,
-    and the median contact / waypoint error in pixels."""
+    the median contact / waypoint error in pixels, and the missed scenes (seed, instruction, how
+    far the contact landed from the named object) so that a miss can be traced to its wording."""
     report: dict[str, dict] = {}
     for task in dict.fromkeys(s.task for s in scenes):
         rows = [(s, p) for s, p in zip(scenes, predictions, strict=True) if s.task == task]
-        hits, contact_errors, path_errors = [], [], []
+        hits, contact_errors, path_errors, misses = [], [], [], []
         for scene, predicted in rows:
             height, width = scene.target.shape
             scale = np.array([width, height])
             hits.append(contact_hits(predicted[0], scene.target, tolerance_px))
             contact_errors.append(float(np.linalg.norm((predicted[0] - scene.waypoints[0]) * scale)))
             path_errors.append(float(np.abs((predicted - scene.waypoints) * scale).mean()))
+            if not hits[-1]:
+                pixel = uv_to_pixels(np.asarray(predicted[0]), width, height)
+                off = distance_to_mask(pixel, scene.target)
+                misses.append({"seed": scene.seed, "instruction": scene.instruction, "off_px": round(off, 1)})
         report[task] = {
             "hit_rate": float(np.mean(hits)),
             "hits": int(np.sum(hits)),
             "scenes": len(rows),
             "median_contact_error_px": float(np.median(contact_errors)),
             "median_waypoint_mae_px": float(np.median(path_errors)),
+            "misses": misses,
         }
     return report
