@@ -184,6 +184,9 @@ class A0Config(PreTrainedConfig):
         augment_rotation_prob / augment_max_rotation_degrees: in training, with this probability
             rotate frames and waypoints about the centre by up to this angle (official: 0.15 / 30).
             A crop or rotation that would push a supervised waypoint out of the frame is skipped.
+        augment_instruction_framing_prob: in training, with this probability wrap an instruction
+            that is a plain command in a request framing ("please ...", "can you ...?";
+            `lerobot_a0.model.instructions`), so that the framing is not read as content.
 
     Encoders (frozen ones are loaded through transformers and never saved in checkpoints):
         vision_encoder: "conv" (small trainable CNN) or "siglip" (frozen SigLIP vision tower).
@@ -248,6 +251,7 @@ class A0Config(PreTrainedConfig):
     augment_crop_scale: float = 0.85
     augment_rotation_prob: float = 0.0
     augment_max_rotation_degrees: float = 30.0
+    augment_instruction_framing_prob: float = 0.0
 
     # Encoders
     vision_encoder: str = "conv"
@@ -344,9 +348,9 @@ class A0Config(PreTrainedConfig):
         return problems
 
     def _augmentation_problems(self) -> list[str]:
-        """The crop and rotation of training frames."""
+        """The crop and rotation of training frames, and the framing of training instructions."""
         problems = []
-        for name in ("augment_crop_prob", "augment_rotation_prob"):
+        for name in ("augment_crop_prob", "augment_rotation_prob", "augment_instruction_framing_prob"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 problems.append(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if not 0.0 < self.augment_crop_scale <= 1.0:

@@ -48,6 +48,7 @@ from .model.diffusion import (
     training_target,
 )
 from .model.factory import make_image_encoder, make_network, make_text_encoder
+from .model.instructions import frame_instructions
 from .model.metrics import waypoint_mae_px
 from .model.text import TextConditioner, mean_of_valid_tokens
 from .planner import make_planner
@@ -151,6 +152,8 @@ class A0Policy(PreTrainedPolicy):
             raise ValueError(f"reduction must be 'mean' or 'none', got {reduction!r}.")
         images = self._images(batch, training=True)
         texts = self._instructions(batch, len(images))
+        if self.training:
+            texts = frame_instructions(texts, self.config.augment_instruction_framing_prob)
         waypoints, mask = self._labels(batch)
         current, previous = split_frames(images, batch.get(f"{self.config.image_key}_is_pad"))
         if self.training and self.augmentation.enabled:

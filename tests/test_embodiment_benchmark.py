@@ -99,6 +99,26 @@ def test_settings_refuse_what_cannot_be_compared(tmp_path):
         _settings(tmp_path, robots=("kinova_gen3", "panda"))
     with pytest.raises(ValueError, match=r"Unknown robot\(s\) \['so101'\]"):
         _settings(tmp_path, robots=("panda", "so101"))
+    with pytest.raises(ValueError, match=r"instruction_framing_prob must be in \[0, 1\], got 1.5"):
+        _settings(tmp_path, instruction_framing_prob=1.5)
+
+
+def test_framed_instructions_reach_the_training_command(tmp_path, monkeypatch):
+    from lerobot_a0.benchmarks.tabletop import embodiment
+
+    commands = []
+    monkeypatch.setattr(embodiment.columns, "train_run", lambda *args: commands.append(args[3]) or {})
+    embodiment._train(_settings(tmp_path), 1, tmp_path, {})
+    embodiment._train(_settings(tmp_path, instruction_framing_prob=0.5), 1, tmp_path, {})
+    assert not any("framing" in a for a in commands[0])
+    assert "--policy.augment_instruction_framing_prob=0.5" in commands[1] and "--seed=1" in commands[1]
+    state = _state(_settings(tmp_path), {1: {"panda": 1.0}})
+    assert (
+        results_json(_settings(tmp_path, instruction_framing_prob=0.5), state)["settings"][
+            "instruction_framing_prob"
+        ]
+        == 0.5
+    )
 
 
 @pytest.mark.slow

@@ -43,8 +43,9 @@ TRAIN_ROBOT = "panda"
 
 @dataclass
 class EmbodimentSettings(Settings):
-    """The closed loop's settings (A0's recipe, evaluation seeds) plus the training runs' seeds and
-    the arm randomisation of the pointing scenes (rad per joint; None: the arm as it is)."""
+    """The closed loop's settings (A0's recipe, evaluation seeds) plus the training runs' seeds, the
+    arm randomisation of the pointing scenes (rad per joint; None: the arm as it is) and the share of
+    training instructions framed as requests (`A0Config.augment_instruction_framing_prob`)."""
 
     seeds: tuple[int, ...] = DEFAULT_SEEDS
     arm_pose_std: float | None = DEFAULT_POSE_STD
@@ -52,9 +53,14 @@ class EmbodimentSettings(Settings):
     episodes: int = 20
     oracle_episodes: int = 50  # the oracle is cheap: its ceiling is measured on more seeds
     columns: tuple[str, ...] = ("a0",)
+    instruction_framing_prob: float = 0.0
 
     def __post_init__(self):
         super().__post_init__()
+        if not 0.0 <= self.instruction_framing_prob <= 1.0:
+            raise ValueError(
+                f"instruction_framing_prob must be in [0, 1], got {self.instruction_framing_prob}."
+            )
         if self.oracle_episodes < 1:
             raise ValueError(f"oracle_episodes must be >= 1, got {self.oracle_episodes}.")
         if not self.seeds or len(set(self.seeds)) != len(self.seeds):
@@ -85,6 +91,8 @@ def _checkpoint(seed: int, results) -> str:
 
 def _train(settings: EmbodimentSettings, seed: int, pointing: Path, results) -> dict:
     arguments = [*columns.a0_arguments(), f"--seed={seed}"]
+    if settings.instruction_framing_prob:
+        arguments.append(f"--policy.augment_instruction_framing_prob={settings.instruction_framing_prob}")
     return columns.train_run(settings, run_name(seed), pointing, arguments, settings.pointing_steps)
 
 
@@ -240,6 +248,7 @@ def results_json(settings: EmbodimentSettings, state: dict) -> dict:
             "pointing_steps": settings.pointing_steps,
             "batch_size": settings.batch_size,
             "frame_size": settings.frame_size,
+            "instruction_framing_prob": settings.instruction_framing_prob,
         },
     }
 
@@ -293,6 +302,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--arm-pose-std", type=float, default=DEFAULT_POSE_STD, help="rad per joint around home"
     )
     parser.add_argument("--no-randomize-arm", action="store_true", help="the pointing scenes' arm as it is")
+    parser.add_argument(
+        "--instruction-framing-prob",
+        type=float,
+        default=0.0,
+        help="share of training instructions framed as requests ('please ...', 'can you ...?')",
+    )
     defaults = EmbodimentSettings(work_dir=Path("."), robots=(TRAIN_ROBOT,))
     for name in (
         "pointing_scenes",
