@@ -39,6 +39,7 @@ from lerobot_a0.sim.config import TASK_NAMES
 DEFAULT_SEEDS = (1000, 2000, 3000)
 DEFAULT_ROBOTS = ("panda", "kinova_gen3", "ur5e")
 TRAIN_ROBOT = "panda"
+FRAMED_TEXT_CACHE_SIZE = 16384
 
 
 @dataclass
@@ -93,6 +94,8 @@ def _train(settings: EmbodimentSettings, seed: int, pointing: Path, results) -> 
     arguments = [*columns.a0_arguments(), f"--seed={seed}"]
     if settings.instruction_framing_prob:
         arguments.append(f"--policy.augment_instruction_framing_prob={settings.instruction_framing_prob}")
+        # Framings multiply the distinct instructions by up to 7: keep them all encoded (exact, ~0.4 GB).
+        arguments.append(f"--policy.text_cache_size={FRAMED_TEXT_CACHE_SIZE}")
     return columns.train_run(settings, run_name(seed), pointing, arguments, settings.pointing_steps)
 
 
