@@ -5,9 +5,14 @@
    rate per sigma says what waypoint error the task tolerates.
 2. A checkpoint's first-frame error per waypoint (pixels of the env's frame) on held-out scenes:
    the pointer's heat-map estimate and the sampled waypoints, median and mean.
+3. With ``--replans N``: a checkpoint's first replan in N closed-loop episodes (its first sweep
+   played out, the board partly wiped): the wiped share the first sweep left, and how far the
+   model's strokes reach from the contact (px) against the ground truth's at the same frame, which
+   the planner is also asked to plan. A replan whose strokes stay at the contact repeats itself.
 
     python benchmarks/bench_wipe_strokes.py --sigmas 0 4 8 --episodes 20 \
         --checkpoint a0=outputs/closed_loop/train/a0_pointing/checkpoints/last/pretrained_model
+    python benchmarks/bench_wipe_strokes.py --sigmas --replans 20 --eval-seed 7000 --checkpoint a0=...
 
 Writes benchmarks/results/wipe_strokes.json (or --output).
 """
@@ -106,6 +111,66 @@ def first_frame_errors(checkpoint: str, scenes: int, eval_seed: int) -> dict:
     }
 
 
+def stroke_reach(waypoints: np.ndarray, size: tuple[int, int]) -> float:
+    """How far (px) the post-contact waypoints get from the contact point, at most."""
+    height, width = size
+    return float(np.linalg.norm((waypoints[1:] - waypoints[0]) * [width, height], axis=1).max())
+
+
+def first_replans(checkpoint: str, robot: str, seeds, episode_length: int) -> dict:
+    """Per seed: the wiped share after the model's first sweep and, where the task is not yet done,
+    the reach of the model's and the ground truth's strokes at the first replan."""
+    import torch
+
+    from lerobot_a0.benchmarks.observations import observation_batch
+    from lerobot_a0.benchmarks.tabletop.failures import load_replay_policy
+    from lerobot_a0.sim.env import A0TabletopEnv
+    from lerobot_a0.sim.experts import ground_truth_waypoints
+
+    policy = load_replay_policy(checkpoint, robot)
+    episodes = {}
+    for seed in seeds:
+        env = A0TabletopEnv(task=TASK, robot=robot)
+        try:
+            observation, info = env.reset(seed=seed)
+            policy.reset()
+            torch.manual_seed(seed)
+            for step in range(episode_length):
+                if step and not policy.queued_actions:
+                    break  # the first plan has played out
+                with torch.no_grad():
+                    action = policy.select_action(observation_batch(observation, env.task_description))
+                observation, _, terminated, truncated, info = env.step(action[0].cpu().numpy())
+                if terminated or truncated:
+                    break
+            entry = {"wiped_after_first_sweep": round(env.episode.wiped_share(), 3)}
+            if not info["is_success"]:
+                batch = observation_batch(observation, env.task_description)
+                with torch.no_grad():
+                    policy.select_action(batch)
+                predicted = policy.last_waypoints[0].cpu().numpy()
+                truth = ground_truth_waypoints(env)
+                policy.planner.reset()
+                policy.planner.plan(torch.as_tensor(truth, dtype=torch.float32)[None], batch)
+                entry.update(
+                    model_reach_px=round(stroke_reach(predicted, env.image_size), 1),
+                    truth_reach_px=round(stroke_reach(truth, env.image_size), 1),
+                    truth_plans=policy.planner.last_errors[0] is None,
+                )
+            episodes[str(seed)] = entry
+        finally:
+            env.close()
+    replans = [e for e in episodes.values() if "model_reach_px" in e]
+    summary = {"episodes": len(episodes), "done_after_first_sweep": len(episodes) - len(replans)}
+    if replans:
+        summary.update(
+            median_model_reach_px=float(np.median([e["model_reach_px"] for e in replans])),
+            median_truth_reach_px=float(np.median([e["truth_reach_px"] for e in replans])),
+            truth_plans=sum(e["truth_plans"] for e in replans),
+        )
+    return {**summary, "per_seed": episodes}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sigmas", type=float, nargs="*", default=[0.0, 4.0, 8.0])
@@ -113,6 +178,7 @@ def main() -> None:
     parser.add_argument("--robot", default="panda")
     parser.add_argument("--checkpoint", action="append", default=[], help="name=path, repeatable")
     parser.add_argument("--scenes", type=int, default=40, help="held-out first frames per checkpoint")
+    parser.add_argument("--replans", type=int, default=0, help="closed-loop episodes per checkpoint (3.)")
     parser.add_argument("--eval-seed", type=int, default=1000)
     parser.add_argument("--episode-length", type=int, default=300)
     parser.add_argument("--output", type=Path, default=ROOT / "benchmarks" / "results" / "wipe_strokes.json")
@@ -133,6 +199,11 @@ def main() -> None:
         if not path:
             parser.error(f"--checkpoint takes name=path, got {entry!r}")
         results["checkpoints"][name] = first_frame_errors(path, args.scenes, args.eval_seed)
+        if args.replans:
+            seeds = range(args.eval_seed, args.eval_seed + args.replans)
+            results["checkpoints"][name]["replans"] = first_replans(
+                path, args.robot, seeds, args.episode_length
+            )
         print(name, json.dumps(results["checkpoints"][name]))
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(results, indent=1))
