@@ -186,7 +186,9 @@ class A0Config(PreTrainedConfig):
             A crop or rotation that would push a supervised waypoint out of the frame is skipped.
         augment_instruction_framing_prob: in training, with this probability wrap an instruction
             that is a plain command in a request framing ("please ...", "can you ...?";
-            `lerobot_a0.model.instructions`), so that the framing is not read as content.
+            `lerobot_a0.model.instructions`), so that the framing is not read as content. It
+            multiplies the distinct training instructions by up to 7: raise text_cache_size to match,
+            or the text encoder re-encodes the ones that fall out of the cache.
 
     Encoders (frozen ones are loaded through transformers and never saved in checkpoints):
         vision_encoder: "conv" (small trainable CNN) or "siglip" (frozen SigLIP vision tower).

@@ -1,8 +1,8 @@
 """Training-time framing of instructions: a command wrapped the ways people ask for it.
 
 A model trained on bare commands ("press the red button") can read a request's framing as part of
-its content. On a0_tabletop, 7 of the 10 held-out wordings an A0 checkpoint misread began with
-"please", a word its training wordings never used (docs/embodiment.md). Wrapping a share of the
+its content. On a0_tabletop, 9 of the 23 held-out wordings that two A0 training runs misread began
+with "please", a word their training wordings never used (docs/embodiment.md). Wrapping a share of the
 training commands in a random framing ("please ...", "can you ...?") shows the model that the
 framing names nothing in the scene. Only plain commands are framed: questions, statements ("the
 block goes on the plate") and requests that are already polite keep their form.

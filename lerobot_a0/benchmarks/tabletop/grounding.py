@@ -53,13 +53,17 @@ def distance_to_mask(pixel_xy: np.ndarray, mask: np.ndarray) -> float:
     return float(np.sqrt(np.min((cols - x) ** 2 + (rows - y) ** 2)))
 
 
+def contact_distance_px(contact_uv: np.ndarray, mask: np.ndarray) -> float:
+    """Distance (px) from a normalised contact point (u, v) of the frame to ``mask``."""
+    height, width = np.asarray(mask).shape
+    return distance_to_mask(uv_to_pixels(np.asarray(contact_uv).reshape(2), width, height), mask)
+
+
 def contact_hits(
     contact_uv: np.ndarray, mask: np.ndarray, tolerance_px: float = DEFAULT_TOLERANCE_PX
 ) -> bool:
     """Whether a normalised contact point (u, v) of the frame lies on ``mask`` within the tolerance."""
-    height, width = np.asarray(mask).shape
-    pixel = uv_to_pixels(np.asarray(contact_uv).reshape(2), width, height)
-    return distance_to_mask(pixel, mask) <= tolerance_px
+    return contact_distance_px(contact_uv, mask) <= tolerance_px
 
 
 @dataclass
@@ -144,12 +148,11 @@ def grounding_report(
         for scene, predicted in rows:
             height, width = scene.target.shape
             scale = np.array([width, height])
-            hits.append(contact_hits(predicted[0], scene.target, tolerance_px))
+            off = contact_distance_px(predicted[0], scene.target)
+            hits.append(off <= tolerance_px)
             contact_errors.append(float(np.linalg.norm((predicted[0] - scene.waypoints[0]) * scale)))
             path_errors.append(float(np.abs((predicted - scene.waypoints) * scale).mean()))
             if not hits[-1]:
-                pixel = uv_to_pixels(np.asarray(predicted[0]), width, height)
-                off = distance_to_mask(pixel, scene.target)
                 misses.append({"seed": scene.seed, "instruction": scene.instruction, "off_px": round(off, 1)})
         report[task] = {
             "hit_rate": float(np.mean(hits)),
