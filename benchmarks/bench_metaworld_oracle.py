@@ -24,15 +24,17 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def oracle_episode(task: str, seed: int, planner) -> dict:
-    """One episode; its success, the steps it took and its planning attempts."""
-    from lerobot_a0.data.contract import (
-        ENV_CAMERA_EXTRINSICS,
-        ENV_CAMERA_INTRINSICS,
-        ENV_DEPTH,
-        ENV_ORACLE_WAYPOINTS,
-        ENV_STATE,
-    )
+LIFTS = ("depth", "true-contact", "true-path")
+
+
+def oracle_episode(task: str, seed: int, planner, lift: str = "depth") -> dict:
+    """One episode; its success, the steps it took and its planning attempts.
+
+    ``lift``: how the expert's waypoints become 3-D targets. "depth" is what the oracle column does
+    (and A0 must do): lift with depth and choose heights. "true-contact" takes the contact from the
+    expert's 3-D track, "true-path" every point: ablations that say how much each lifting step costs
+    and what is left to the motion itself."""
+    from lerobot_a0.data.contract import ENV_ORACLE_WAYPOINTS
     from lerobot_a0.metaworld.env import A0MetaworldEnv
     from lerobot_a0.metaworld.labels import ExpertWaypoints, expert_waypoints
     from lerobot_a0.metaworld.tasks import instruction
@@ -42,19 +44,12 @@ def oracle_episode(task: str, seed: int, planner) -> dict:
     try:
         observation, _ = env.reset(seed=seed)
         base = env.unwrapped
-        sawyer, waypoints = base.sawyer, observation[ENV_ORACLE_WAYPOINTS]
+        sawyer, waypoints, track = base.sawyer, observation[ENV_ORACLE_WAYPOINTS], env.last_track
         start = np.array(sawyer._get_pos_objects()[:3])
         attempts, success, failure = 0, False, None
         while sawyer.curr_path_length < sawyer.max_path_length and not success:
             try:
-                plan = planner.plan_episode(
-                    waypoints,
-                    observation[ENV_DEPTH],
-                    observation[ENV_CAMERA_INTRINSICS],
-                    observation[ENV_CAMERA_EXTRINSICS],
-                    observation[ENV_STATE][:3],
-                    instruction(task),
-                )
+                plan = plan_attempt(planner, lift, waypoints, track, observation, instruction(task))
             except DepthLookupError as err:
                 failure = str(err)
                 break
@@ -66,7 +61,7 @@ def oracle_episode(task: str, seed: int, planner) -> dict:
                     break
             if not success and sawyer.curr_path_length < sawyer.max_path_length:
                 observation = base._format_raw_obs(sawyer._get_obs())
-                waypoints, _ = expert_waypoints(base, from_start=False)
+                waypoints, track = expert_waypoints(base, from_start=False)
         moved = float(np.linalg.norm(np.array(sawyer._get_pos_objects()[:3]) - start))
         return {
             "success": success,
@@ -76,6 +71,20 @@ def oracle_episode(task: str, seed: int, planner) -> dict:
         }
     finally:
         env.close()
+
+
+def plan_attempt(planner, lift: str, waypoints, track, observation: dict, instruction: str):
+    """The planner's attempt from the expert's waypoints, lifted as ``lift`` says."""
+    from lerobot_a0.data.contract import ENV_CAMERA_EXTRINSICS, ENV_CAMERA_INTRINSICS, ENV_DEPTH, ENV_STATE
+
+    hand = observation[ENV_STATE][:3]
+    world = track.world_waypoints(len(waypoints))
+    if lift == "true-path":
+        return planner.plan_points(world[0], world[1:], hand, planner.interaction_for(instruction))
+    camera = (observation[ENV_DEPTH], observation[ENV_CAMERA_INTRINSICS], observation[ENV_CAMERA_EXTRINSICS])
+    contact = world[0] if lift == "true-contact" else None
+    interaction, contact, path, levels = planner.lift(waypoints, *camera, instruction, contact=contact)
+    return planner.plan_points(contact, path, hand, interaction, levels)
 
 
 def failure_reason(planner_failure: str | None, moved: float) -> str:
@@ -97,6 +106,7 @@ def main() -> None:
     parser.add_argument(
         "--motion", default="{}", help="MocapMotion fields as JSON, e.g. '{\"standoff\": 0.03}'"
     )
+    parser.add_argument("--lift", choices=LIFTS, default="depth", help="ablations: see oracle_episode")
     parser.add_argument(
         "--output", type=Path, default=ROOT / "benchmarks/results/metaworld_oracle_sweep.json"
     )
@@ -106,7 +116,7 @@ def main() -> None:
     tasks = resolve_tasks(args.tasks)
     start, episodes = time.perf_counter(), {}
     for _, task in tqdm(tasks, desc="oracle sweep", unit="task"):
-        episodes[task] = {str(seed): oracle_episode(task, seed, planner) for seed in args.seeds}
+        episodes[task] = {str(seed): oracle_episode(task, seed, planner, args.lift) for seed in args.seeds}
         rate = np.mean([e["success"] for e in episodes[task].values()])
         reasons = sorted({e["reason"] for e in episodes[task].values()} - {"success"})
         print(f"{task:28s} {rate:4.0%}  {'; '.join(reasons)}", flush=True)
@@ -117,6 +127,7 @@ def main() -> None:
     report = {
         "seeds": args.seeds,
         "motion": json.loads(args.motion),
+        "lift": args.lift,
         "seconds": round(time.perf_counter() - start, 1),
         "groups": {group: float(np.mean(values)) for group, values in groups.items()},
         "mean": float(np.mean(list(rates.values()))),

@@ -166,3 +166,74 @@ def test_grasp_words_close_the_fingers_on_the_contact_and_the_errors_name_the_pr
         planner.plan_episode(np.full((5, 2), np.nan), depth, intrinsics, camera_to_world, [0, 0.6, 0.2])
     with pytest.raises(ValueError, match="max_step must be in"):
         make_planner("mocap_gripper", motion={"max_step": 0.02})
+
+
+def test_a_contact_beside_a_near_surface_takes_that_surface_depth():
+    """The TCP between two fingertips: its own pixel sees the table 1 m down, a button 3 px away
+    stands 0.3 m high. With a contact window the contact lifts to the button's depth (plus the TCP's
+    offset behind it), on the contact pixel's own ray; without one, to the table."""
+    from lerobot_a0.planner.geometry import nearest_surface_depth
+
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    depth[46:50, 51:55] = 0.7  # the button's top, 3 px right of the centre pixel (48, 48)
+    centre = np.array([47.5, 47.5])
+    assert nearest_surface_depth(depth, centre, radius_px=2, jump=0.03) == pytest.approx(1.0)
+    assert nearest_surface_depth(depth, centre, radius_px=4, jump=0.03) == pytest.approx(0.7)
+    assert nearest_surface_depth(depth, centre, radius_px=4, jump=0.5) == pytest.approx(1.0)
+    waypoints = np.full((5, 2), 0.5)
+    plain = make_planner("mocap_gripper", motion={"contact_window": 0.0}).plan_episode(
+        waypoints, depth, intrinsics, camera_to_world, [0.0, 0.6, 0.2], "Press a button"
+    )
+    window = make_planner("mocap_gripper", motion={"contact_window": 0.05, "contact_behind": 0.02})
+    near = window.plan_episode(
+        waypoints, depth, intrinsics, camera_to_world, [0.0, 0.6, 0.2], "Press a button"
+    )
+    assert plain.contact[2] == pytest.approx(0.0, abs=1e-6)
+    assert near.contact[2] == pytest.approx(1.0 - 0.72, abs=1e-6)  # 0.7 m seen, 2 cm behind it
+    below_camera = np.array([0.0, 0.7])  # on the same ray: the offset from the camera scales with depth
+    np.testing.assert_allclose(near.contact[:2] - below_camera, (plain.contact[:2] - below_camera) * 0.72)
+
+
+def test_axis_paths_lift_vertically_and_carry_horizontally_along_each_ray():
+    """A grasped puck lifted 10 cm straight up, then carried 20 cm sideways at that height: with
+    ``carry_path="axis"`` the waypoints' rays give back those points exactly; the rule carries it
+    ``clearance`` above what the depth shows instead."""
+    from lerobot_a0.camera import pixels_to_uv, project
+
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    camera_to_world = camera_to_world.copy()
+    camera_to_world[:3, :3] = camera_to_world[:3, :3] @ np.array(  # tilted 30 degrees, as corner2 is
+        [[1, 0, 0], [0, np.cos(0.5), -np.sin(0.5)], [0, np.sin(0.5), np.cos(0.5)]]
+    )
+    contact = np.array([0.0, 0.6, 0.02])
+    path = np.array([[0.0, 0.6, 0.07], [0.0, 0.6, 0.12], [0.1, 0.6, 0.12], [0.2, 0.6, 0.12]])
+    pixels, camera_depth = project(np.vstack([contact, path]), intrinsics, camera_to_world)
+    depth = np.full_like(depth, 2.0)
+    u, v = np.round(pixels[0]).astype(int)
+    depth[v - 1 : v + 2, u - 1 : u + 2] = camera_depth[0]  # the puck under the contact
+    waypoints = pixels_to_uv(pixels, 96, 96)
+    planner = make_planner("mocap_gripper", motion={"grasp_depth": 0.0})  # carry_path="axis" by default
+    lifted_waypoints = planner.lift(waypoints, depth, intrinsics, camera_to_world, "Pick up the puck")
+    interaction, lifted, carried, _ = lifted_waypoints
+    assert interaction == "grasp"
+    np.testing.assert_allclose(lifted, contact, atol=0.01)
+    np.testing.assert_allclose(carried, path, atol=0.01)
+    _, _, ruled, _ = make_planner("mocap_gripper", motion={"carry_path": "rule"}).lift(
+        waypoints, depth, intrinsics, camera_to_world, "Pick up the puck"
+    )
+    assert np.abs(ruled - path).max() > 0.05
+    with pytest.raises(ValueError, match="carry_path must be one of"):
+        make_planner("mocap_gripper", motion={"carry_path": "spline"})
+
+
+def test_plan_points_is_plan_episode_from_the_lifted_targets():
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    planner = make_planner("mocap_gripper")
+    waypoints = np.array([[0.5, 0.5], [0.6, 0.5], [0.7, 0.5], [0.7, 0.6], [0.7, 0.6]])
+    plan = planner.plan_episode(
+        waypoints, depth, intrinsics, camera_to_world, [0.0, 0.6, 0.2], "Push the puck"
+    )
+    again = planner.plan_points(plan.contact, plan.path, [0.0, 0.6, 0.2], plan.interaction)
+    np.testing.assert_array_equal(again.actions, plan.actions)
+    with pytest.raises(ValueError, match="interaction must be 'grasp' or 'push'"):
+        planner.plan_points(plan.contact, plan.path, [0.0, 0.6, 0.2], "auto")

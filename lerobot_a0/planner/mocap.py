@@ -26,11 +26,22 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from lerobot_a0 import camera
 from lerobot_a0.camera import uv_to_pixels
 from lerobot_a0.data.contract import CAMERA_EXTRINSICS, CAMERA_INTRINSICS, DEPTH, STATE
 
 from .base import Planner, as_float64, batch_instructions, register_planner, stack_chunks
-from .geometry import DepthLookupError, as_extrinsics, as_intrinsics, lift_pixels, pixel_rays, point_cloud
+from .geometry import (
+    DepthLookupError,
+    as_extrinsics,
+    as_intrinsics,
+    depth_at,
+    lift_pixels,
+    nearest_surface_depth,
+    pixel_rays,
+    point_cloud,
+    ray_at_height,
+)
 from .heights import HeightLevel, HeightQuery, make_height_chooser, resolve_heights
 
 logger = logging.getLogger(__name__)
@@ -42,6 +53,7 @@ _GRASP_WORDS = re.compile(r"\b(pick|grasp|place|dunk|insert|hammer|unplug|lift|c
 _VERTICAL_WORDS = re.compile(r"\b(top|down|up)\b", re.IGNORECASE)
 INTERACTIONS = ("auto", "grasp", "push")
 ON_FAILURE = ("raise", "hold")
+CARRY_PATHS = ("rule", "axis")
 # Where a Sawyer hand waits for the camera: high on the robot's left, clear of every Meta-World task's
 # objects (the a0_metaworld env parks it there before its first observation).
 SAWYER_PARK = (-0.45, 0.45, 0.30)
@@ -49,7 +61,21 @@ SAWYER_PARK = (-0.45, 0.45, 0.30)
 
 @dataclass(frozen=True)
 class MocapMotion:
-    """How the hand moves; distances in metres, durations in control steps."""
+    """How the contact is lifted and the hand moves; distances in metres, durations in control steps."""
+
+    # The contact is the TCP, a point in the air between the fingertips: its own pixel may see past the
+    # object it touches. A surface within ``contact_window`` (a fraction of the image width: 4 px at
+    # 224) and over ``contact_jump`` nearer gives the contact's depth instead, plus ``contact_behind``
+    # (the TCP sits inside the gripper, behind the face it touches). 0 turns the window off.
+    contact_window: float = 0.018
+    contact_jump: float = 0.03
+    contact_behind: float = 0.02
+    # How a grasped object's path gets its heights. "rule": the height chooser's. "axis": each move
+    # from one waypoint to the next is vertical where the next ray passes within
+    # ``vertical_tolerance`` of the vertical line through the last point, horizontal otherwise (lift,
+    # carry, set down). A push's path keeps the rule: it moves at the contact's level.
+    carry_path: str = "axis"
+    vertical_tolerance: float = 0.01
 
     approach_height: float = 0.08  # above the contact before descending onto it
     grasp_depth: float = 0.015  # below the lifted surface point: the fingers close around, not above
@@ -113,6 +139,8 @@ class MocapGripperPlanner(Planner):
         self.interaction = interaction
         self.height_chooser = make_height_chooser(height_chooser)
         self.motion = MocapMotion(**motion) if isinstance(motion, dict) else (motion or MocapMotion())
+        if self.motion.carry_path not in CARRY_PATHS:
+            raise ValueError(f"carry_path must be one of {CARRY_PATHS}, got {self.motion.carry_path!r}.")
         if not 0 < self.motion.max_step <= self.motion.action_scale:
             raise ValueError(
                 f"max_step must be in (0, action_scale = {self.motion.action_scale}] m: an action is clipped "
@@ -173,6 +201,14 @@ class MocapGripperPlanner(Planner):
         self, waypoints_uv, depth, intrinsics, extrinsics, hand, instruction: str = ""
     ) -> MocapPlan:
         """One attempt: the actions from the hand at ``hand`` (3,) through the waypoints' keyframes."""
+        lifted = self.lift(waypoints_uv, depth, intrinsics, extrinsics, instruction)
+        interaction, contact, path, levels = lifted
+        return self.plan_points(contact, path, hand, interaction, levels)
+
+    def lift(self, waypoints_uv, depth, intrinsics, extrinsics, instruction: str = "", contact=None):
+        """The waypoints in 3-D: (interaction, the TCP's contact target (3,), its path (K, 3), the
+        path's height levels). ``contact`` (3,), when given, replaces the lifted contact and the path
+        is lifted relative to it (an ablation: how much the contact's depth costs)."""
         waypoints_uv = np.asarray(waypoints_uv, dtype=np.float64)
         if waypoints_uv.ndim != 2 or waypoints_uv.shape[1] != 2 or not np.isfinite(waypoints_uv).all():
             raise ValueError(
@@ -183,11 +219,36 @@ class MocapGripperPlanner(Planner):
         height, width = depth.shape
         pixels = np.clip(uv_to_pixels(waypoints_uv, width, height), 0.0, [width - 1, height - 1])
         interaction = self.interaction_for(instruction)
-        surface = lift_pixels(pixels[:1], depth, intrinsics, extrinsics)[0]
-        contact = surface - [0.0, 0.0, self.motion.grasp_depth if interaction == "grasp" else 0.0]
+        if contact is None:
+            surface = self._lift_contact(pixels[0], depth, intrinsics, extrinsics)
+            contact = surface - [0.0, 0.0, self.motion.grasp_depth if interaction == "grasp" else 0.0]
+        contact = np.asarray(contact, dtype=np.float64)
         path, levels = self._post_contact_path(
             pixels[1:], depth, intrinsics, extrinsics, contact, instruction, interaction
         )
+        return interaction, contact, path, levels
+
+    def _lift_contact(self, pixel, depth, intrinsics, extrinsics) -> np.ndarray:
+        """(3,) world: the contact pixel lifted with its depth, or the nearest surface's beside it."""
+        if self.motion.contact_window <= 0:
+            return lift_pixels(pixel[None], depth, intrinsics, extrinsics)[0]
+        radius = max(1, int(round(self.motion.contact_window * depth.shape[1])))
+        jump = self.motion.contact_jump
+        seen = nearest_surface_depth(depth, pixel, radius_px=radius, jump=jump)
+        if seen < depth_at(depth, pixel):
+            seen += self.motion.contact_behind
+        return camera.deproject(pixel[None], np.array([seen]), intrinsics, extrinsics)[0]
+
+    def plan_points(
+        self, contact, path, hand, interaction: str, levels: list[HeightLevel] | None = None
+    ) -> MocapPlan:
+        """One attempt from 3-D targets: the TCP at ``contact`` (3,) and along ``path`` (K, 3), world
+        metres, from the hand at ``hand`` (3,). `plan_episode` lifts its waypoints to these; a caller
+        that knows them (a 3-D label, an ablation of the lifting) plans from them directly."""
+        if interaction not in ("grasp", "push"):
+            raise ValueError(f"interaction must be 'grasp' or 'push', got {interaction!r}.")
+        contact = np.asarray(contact, dtype=np.float64).reshape(3)
+        path = np.asarray(path, dtype=np.float64).reshape(-1, 3)
         keyframes, grips = self._keyframes(contact, path, interaction)
         actions = mocap_actions(
             np.asarray(hand, dtype=np.float64),
@@ -196,7 +257,7 @@ class MocapGripperPlanner(Planner):
             self.motion,
             hold=not self.motion.replan,
         )
-        return MocapPlan(actions, interaction, contact, path, levels, keyframes, grips)
+        return MocapPlan(actions, interaction, contact, path, list(levels or []), keyframes, grips)
 
     def _post_contact_path(self, pixels, depth, intrinsics, extrinsics, contact, instruction, interaction):
         cloud, _ = point_cloud(
@@ -206,6 +267,9 @@ class MocapGripperPlanner(Planner):
         if not len(pixels):
             return np.zeros((0, 3)), []
         origin, directions = pixel_rays(pixels, intrinsics, extrinsics)
+        if interaction == "grasp" and self.motion.carry_path == "axis":
+            path = _axis_path(contact, origin, directions, self.motion.vertical_tolerance)
+            return path, [HeightLevel.AT_CONTACT_LEVEL] * len(pixels)
         if interaction == "push" and _VERTICAL_WORDS.search(instruction):
             return _above_or_below(contact, origin, directions), [HeightLevel.AT_CONTACT_LEVEL] * len(pixels)
         surfaces = []
@@ -310,4 +374,18 @@ def _above_or_below(contact: np.ndarray, origin: np.ndarray, directions: np.ndar
         horizontal = float(direction[:2] @ direction[:2])
         t = float((contact[:2] - origin[:2]) @ direction[:2]) / horizontal if horizontal > 1e-12 else 0.0
         points.append([contact[0], contact[1], float(origin[2] + t * direction[2])])
+    return np.array(points).reshape(-1, 3)
+
+
+def _axis_path(contact: np.ndarray, origin: np.ndarray, directions: np.ndarray, tolerance: float):
+    """Points (K, 3), one per ray: each straight above or below the last point where the ray passes
+    within ``tolerance`` of that vertical line, otherwise where the ray meets the last point's height."""
+    points, last = [], np.asarray(contact, dtype=np.float64)
+    for direction in directions:
+        vertical = _above_or_below(last, origin, direction[None])[0]
+        along = vertical - origin
+        miss = np.linalg.norm(along - (along @ direction) * direction)
+        level = ray_at_height(origin, direction, float(last[2]))
+        last = vertical if miss < tolerance or level is None else level
+        points.append(last)
     return np.array(points).reshape(-1, 3)
