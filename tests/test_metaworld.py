@@ -237,3 +237,18 @@ def test_plan_points_is_plan_episode_from_the_lifted_targets():
     np.testing.assert_array_equal(again.actions, plan.actions)
     with pytest.raises(ValueError, match="interaction must be 'grasp' or 'push'"):
         planner.plan_points(plan.contact, plan.path, [0.0, 0.6, 0.2], "auto")
+
+
+def test_a_carried_object_is_set_down_as_high_above_the_target_as_it_stood_above_its_support():
+    """A 6 cm block on the table, grasped 3 cm above the table and set down on a 10 cm shelf, its
+    first waypoint over the shelf: the rule sets the grasp point 3 cm above the shelf. (The support
+    is what is seen around the contact, the table, not what the first post-contact waypoint sees.)"""
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    depth[40:56, 40:56] = 1.0 - 0.06  # the block under the contact (the centre)
+    depth[30:66, 66:96] = 1.0 - 0.10  # the shelf, right of it
+    planner = make_planner("mocap_gripper", motion={"carry_path": "rule", "grasp_depth": 0.03})
+    waypoints = np.array([[0.5, 0.5], [0.82, 0.5], [0.82, 0.5], [0.82, 0.5], [0.82, 0.5]])
+    _, contact, path, levels = planner.lift(waypoints, depth, intrinsics, camera_to_world, "Pick the block")
+    assert contact[2] == pytest.approx(0.03, abs=1e-6)
+    assert levels[-1] == "at_target_level"
+    assert path[-1, 2] == pytest.approx(0.10 + 0.03, abs=1e-3)  # the shelf's top plus the grasp's height

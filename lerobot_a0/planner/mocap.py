@@ -40,6 +40,7 @@ from .geometry import (
     nearest_surface_depth,
     pixel_rays,
     point_cloud,
+    project,
     ray_at_height,
 )
 from .heights import HeightLevel, HeightQuery, make_height_chooser, resolve_heights
@@ -104,7 +105,7 @@ class MocapPlan:
     interaction: str
     contact: np.ndarray  # (3,) world, the TCP's target at contact
     path: np.ndarray  # (K, 3) world, the TCP's targets after contact
-    levels: list[HeightLevel]
+    levels: list[HeightLevel]  # the height chooser's, where it chose the path's heights
     keyframes: np.ndarray  # (M, 3) hand targets
     grips: list[float] = field(default_factory=list)  # gripper action held while moving to each keyframe
 
@@ -260,18 +261,17 @@ class MocapGripperPlanner(Planner):
         return MocapPlan(actions, interaction, contact, path, list(levels or []), keyframes, grips)
 
     def _post_contact_path(self, pixels, depth, intrinsics, extrinsics, contact, instruction, interaction):
-        cloud, _ = point_cloud(
-            depth, intrinsics, extrinsics, center=pixels[0] if len(pixels) else None, radius_px=8
-        )
-        support = float(np.percentile(cloud[:, 2], 5)) if len(cloud) else float(contact[2])
         if not len(pixels):
             return np.zeros((0, 3)), []
         origin, directions = pixel_rays(pixels, intrinsics, extrinsics)
         if interaction == "grasp" and self.motion.carry_path == "axis":
-            path = _axis_path(contact, origin, directions, self.motion.vertical_tolerance)
-            return path, [HeightLevel.AT_CONTACT_LEVEL] * len(pixels)
+            return _axis_path(contact, origin, directions, self.motion.vertical_tolerance), []  # no levels
         if interaction == "push" and _VERTICAL_WORDS.search(instruction):
             return _above_or_below(contact, origin, directions), [HeightLevel.AT_CONTACT_LEVEL] * len(pixels)
+        # What the contacted object stands on: the low end of the surfaces seen around the contact.
+        below_contact = project(contact[None], intrinsics, extrinsics)[0]
+        cloud, _ = point_cloud(depth, intrinsics, extrinsics, center=below_contact, radius_px=8)
+        support = float(np.percentile(cloud[:, 2], 5)) if len(cloud) else float(contact[2])
         surfaces = []
         for pixel in pixels:
             try:
