@@ -123,7 +123,7 @@ def first_replans(checkpoint: str, robot: str, seeds, episode_length: int) -> di
     import torch
 
     from lerobot_a0.benchmarks.observations import observation_batch
-    from lerobot_a0.benchmarks.tabletop.failures import load_replay_policy
+    from lerobot_a0.benchmarks.tabletop.failures import load_replay_policy, play_episode
     from lerobot_a0.sim.env import A0TabletopEnv
     from lerobot_a0.sim.experts import ground_truth_waypoints
 
@@ -132,17 +132,11 @@ def first_replans(checkpoint: str, robot: str, seeds, episode_length: int) -> di
     for seed in seeds:
         env = A0TabletopEnv(task=TASK, robot=robot)
         try:
-            observation, info = env.reset(seed=seed)
+            observation, _ = env.reset(seed=seed)
             policy.reset()
             torch.manual_seed(seed)
-            for step in range(episode_length):
-                if step and not policy.queued_actions:
-                    break  # the first plan has played out
-                with torch.no_grad():
-                    action = policy.select_action(observation_batch(observation, env.task_description))
-                observation, _, terminated, truncated, info = env.step(action[0].cpu().numpy())
-                if terminated or truncated:
-                    break
+            played = play_episode(env, policy, observation, episode_length, first_plan_only=True)
+            observation, info = played.observation, played.info
             entry = {"wiped_after_first_sweep": round(env.episode.wiped_share(), 3)}
             if not info["is_success"]:
                 batch = observation_batch(observation, env.task_description)

@@ -172,14 +172,14 @@ def test_a_contact_beside_a_near_surface_takes_that_surface_depth():
     """The TCP between two fingertips: its own pixel sees the table 1 m down, a button 3 px away
     stands 0.3 m high. With a contact window the contact lifts to the button's depth (plus the TCP's
     offset behind it), on the contact pixel's own ray; without one, to the table."""
-    from lerobot_a0.planner.geometry import nearest_surface_depth
+    from lerobot_a0.planner.geometry import nearer_surface_depth
 
     depth, intrinsics, camera_to_world = _flat_table_view()
     depth[46:50, 51:55] = 0.7  # the button's top, 3 px right of the centre pixel (48, 48)
     centre = np.array([47.5, 47.5])
-    assert nearest_surface_depth(depth, centre, radius_px=2, jump=0.03) == pytest.approx(1.0)
-    assert nearest_surface_depth(depth, centre, radius_px=4, jump=0.03) == pytest.approx(0.7)
-    assert nearest_surface_depth(depth, centre, radius_px=4, jump=0.5) == pytest.approx(1.0)
+    assert nearer_surface_depth(depth, centre, 1.0, radius_px=2, jump=0.03) is None
+    assert nearer_surface_depth(depth, centre, 1.0, radius_px=4, jump=0.03) == pytest.approx(0.7)
+    assert nearer_surface_depth(depth, centre, 1.0, radius_px=4, jump=0.5) is None
     waypoints = np.full((5, 2), 0.5)
     plain = make_planner("mocap_gripper", motion={"contact_window": 0.0}).plan_episode(
         waypoints, depth, intrinsics, camera_to_world, [0.0, 0.6, 0.2], "Press a button"

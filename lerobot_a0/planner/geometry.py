@@ -104,21 +104,22 @@ def depth_at(depth: np.ndarray, pixel, *, max_radius: int = 4, edge_jump: float 
     )
 
 
-def nearest_surface_depth(depth: np.ndarray, pixel, *, radius_px: int, jump: float) -> float:
-    """The depth (m) of the nearest surface within ``radius_px`` of ``pixel``, where it is more than
-    ``jump`` nearer than what the pixel itself sees; otherwise the pixel's own (`depth_at`).
+def nearer_surface_depth(
+    depth: np.ndarray, pixel, own: float, *, radius_px: int, jump: float
+) -> float | None:
+    """The depth (m) of the nearest surface within ``radius_px`` of ``pixel`` where it is more than
+    ``jump`` nearer than ``own`` (what the pixel itself sees, `depth_at`), else None.
 
     For a point in the air beside a surface, such as the centre between two fingertips that touch a
     button: its ray passes the button and reads the wall behind it, while the button, a few pixels
     away, is at about the point's own depth."""
-    own = depth_at(depth, pixel)
     height, width = depth.shape
     col, row = min(max(int(round(pixel[0])), 0), width - 1), min(max(int(round(pixel[1])), 0), height - 1)
     rows = slice(max(row - radius_px, 0), row + radius_px + 1)
     window = depth[rows, max(col - radius_px, 0) : col + radius_px + 1]
     valid = window[_valid(window)]
     nearest = float(valid.min()) if valid.size else own
-    return nearest if own - nearest > jump else own
+    return nearest if own - nearest > jump else None
 
 
 def lift_pixels(pixels: np.ndarray, depth: np.ndarray, intrinsics, extrinsics) -> np.ndarray:

@@ -37,7 +37,7 @@ from .geometry import (
     as_intrinsics,
     depth_at,
     lift_pixels,
-    nearest_surface_depth,
+    nearer_surface_depth,
     pixel_rays,
     point_cloud,
     project,
@@ -202,8 +202,9 @@ class MocapGripperPlanner(Planner):
         self, waypoints_uv, depth, intrinsics, extrinsics, hand, instruction: str = ""
     ) -> MocapPlan:
         """One attempt: the actions from the hand at ``hand`` (3,) through the waypoints' keyframes."""
-        lifted = self.lift(waypoints_uv, depth, intrinsics, extrinsics, instruction)
-        interaction, contact, path, levels = lifted
+        interaction, contact, path, levels = self.lift(
+            waypoints_uv, depth, intrinsics, extrinsics, instruction
+        )
         return self.plan_points(contact, path, hand, interaction, levels)
 
     def lift(self, waypoints_uv, depth, intrinsics, extrinsics, instruction: str = "", contact=None):
@@ -231,13 +232,11 @@ class MocapGripperPlanner(Planner):
 
     def _lift_contact(self, pixel, depth, intrinsics, extrinsics) -> np.ndarray:
         """(3,) world: the contact pixel lifted with its depth, or the nearest surface's beside it."""
-        if self.motion.contact_window <= 0:
-            return lift_pixels(pixel[None], depth, intrinsics, extrinsics)[0]
-        radius = max(1, int(round(self.motion.contact_window * depth.shape[1])))
-        jump = self.motion.contact_jump
-        seen = nearest_surface_depth(depth, pixel, radius_px=radius, jump=jump)
-        if seen < depth_at(depth, pixel):
-            seen += self.motion.contact_behind
+        seen = depth_at(depth, pixel)
+        if self.motion.contact_window > 0:
+            radius = max(1, int(round(self.motion.contact_window * depth.shape[1])))
+            nearer = nearer_surface_depth(depth, pixel, seen, radius_px=radius, jump=self.motion.contact_jump)
+            seen = seen if nearer is None else nearer + self.motion.contact_behind
         return camera.deproject(pixel[None], np.array([seen]), intrinsics, extrinsics)[0]
 
     def plan_points(

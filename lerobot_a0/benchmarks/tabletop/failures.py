@@ -43,6 +43,44 @@ def load_replay_policy(checkpoint: str, robot: str):
     return policy
 
 
+@dataclass
+class Played:
+    """Where an episode played by `play_episode` stopped, and the first plan it made."""
+
+    observation: dict
+    info: dict
+    waypoints: np.ndarray  # (T, 2) of the first plan
+    first_error: object  # the planner's error of the first plan (a `PlanningError`), or None
+    frames: list = field(default_factory=list)
+
+
+def play_episode(
+    env,
+    policy,
+    observation: dict,
+    episode_length: int,
+    first_plan_only: bool = False,
+    keep_frames: bool = False,
+) -> Played:
+    """Step ``policy`` in ``env`` from ``observation`` until the episode ends, or (``first_plan_only``)
+    until the first plan's actions have played out."""
+    import torch
+
+    frames, waypoints, first_error, info = [], None, None, {}
+    for _ in range(episode_length):
+        if keep_frames:
+            frames.append(env.render().copy())
+        with torch.no_grad():
+            action = policy.select_action(observation_batch(observation, env.task_description))
+        if waypoints is None:
+            waypoints = policy.last_waypoints[0].cpu().numpy()
+            first_error = policy.planner.last_errors[0]
+        observation, _, terminated, truncated, info = env.step(action[0].cpu().numpy())
+        if terminated or truncated or (first_plan_only and not policy.queued_actions):
+            break
+    return Played(observation, info, waypoints, first_error, frames)
+
+
 def replay_episode(
     policy,
     task: str,
@@ -56,36 +94,26 @@ def replay_episode(
     happened: the first plan's contact point against the named object's pixels, the planner's
     verdict, then the task's own progress numbers. ``first_plan_only`` stops once the first plan
     has played out (what decides the reason; the later replans repeat it from a moved scene)."""
-    import torch
-
     from lerobot_a0.benchmarks.tabletop.grounding import target_pixels
     from lerobot_a0.sim.env import A0TabletopEnv
 
     env = A0TabletopEnv(task=task, robot=robot)
     try:
-        observation, info = env.reset(seed=seed)
+        observation, _ = env.reset(seed=seed)
         target = target_pixels(env)
         body = env.model.body(env.task_oracle().target_body).id
         start_position = env.data.xpos[body].copy()
         policy.reset()
-        frames, first_error, waypoints = [], None, None
-        for _ in range(episode_length):
-            if keep_frames:
-                frames.append(env.render().copy())
-            with torch.no_grad():
-                action = policy.select_action(observation_batch(observation, env.task_description))
-            if waypoints is None:
-                waypoints = policy.last_waypoints[0].cpu().numpy()
-                first_error = policy.planner.last_errors[0]
-            observation, _, terminated, truncated, info = env.step(action[0].cpu().numpy())
-            if terminated or truncated or (first_plan_only and not policy.queued_actions):
-                break
+        played = play_episode(env, policy, observation, episode_length, first_plan_only, keep_frames)
         moved = float(np.linalg.norm(env.data.xpos[body] - start_position))
     finally:
         env.close()
+    info, waypoints = played.info, played.waypoints
     success = bool(info["is_success"])
-    reason = "success" if success else failure_reason(task, info, waypoints, target, first_error, moved)
-    return Replay(success, reason, waypoints.tolist(), frames)
+    reason = (
+        "success" if success else failure_reason(task, info, waypoints, target, played.first_error, moved)
+    )
+    return Replay(success, reason, waypoints.tolist(), played.frames)
 
 
 def failure_reason(task: str, info: dict, waypoints: np.ndarray, target, first_error, moved: float) -> str:
