@@ -1,0 +1,49 @@
+"""benchmarks/bench_metaworld_oracle.py: the oracle's episodes on the physics alone, and its lifting
+ablations (the expert's contact or whole path in 3-D instead of lifted with depth)."""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("metaworld", reason="Meta-World is not installed (pip install -e '.[metaworld]')")
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_metaworld_oracle.py"
+
+
+def load_bench():
+    spec = importlib.util.spec_from_file_location("bench_metaworld_oracle", BENCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_each_lift_plans_from_its_own_targets_and_an_easy_episode_succeeds():
+    from lerobot_a0.data.contract import ENV_ORACLE_WAYPOINTS
+    from lerobot_a0.metaworld.env import A0MetaworldEnv
+    from lerobot_a0.metaworld.labels import ExpertWaypoints
+    from lerobot_a0.metaworld.tasks import instruction
+    from lerobot_a0.planner import make_planner
+
+    bench, planner = load_bench(), make_planner("mocap_gripper")
+    env = ExpertWaypoints(A0MetaworldEnv("button-press-topdown-v3"))
+    try:
+        observation, _ = env.reset(seed=200_000)
+        track, waypoints = env.last_track, observation[ENV_ORACLE_WAYPOINTS]
+        world = track.world_waypoints(len(waypoints))
+        task = instruction("button-press-topdown-v3")
+        plans = {
+            lift: bench.plan_attempt(planner, lift, waypoints, track, observation, task)
+            for lift in bench.LIFTS
+        }
+    finally:
+        env.close()
+    np.testing.assert_allclose(plans["true-path"].contact, world[0])
+    np.testing.assert_allclose(plans["true-path"].path, world[1:])
+    np.testing.assert_allclose(plans["true-contact"].contact, world[0])
+    assert not np.allclose(plans["depth"].contact, world[0])  # lifted: close, not the same
+    assert np.linalg.norm(plans["depth"].contact - world[0]) < 0.03
+    episode = bench.oracle_episode("button-press-topdown-v3", 200_000, planner, lift="depth")
+    assert episode["success"] and episode["reason"] == "success" and episode["attempts"] == 1
+    assert 0 < episode["steps"] < 500
