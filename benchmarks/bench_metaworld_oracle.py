@@ -7,6 +7,7 @@ failing episode costs ~1 s instead of ~20 s. Use seeds that no reported table us
 200000+), so that tuning the planner here does not tune it on the evaluation's seeds.
 
     python benchmarks/bench_metaworld_oracle.py --tasks mt50 --seeds 200000 200001 200002
+    python benchmarks/bench_metaworld_oracle.py --lift true-path   # the planner from the expert's 3-D path
 
 Writes benchmarks/results/metaworld_oracle_sweep.json (or --output).
 """
