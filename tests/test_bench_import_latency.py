@@ -1,23 +1,14 @@
 """benchmarks/bench_import_latency.py --reduced: the GPU benchmark's code path, on the CPU in
 seconds (random official-layout weights -> import -> streamed bf16 predictions)."""
 
-import importlib.util
 import json
-from pathlib import Path
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_import_latency.py"
-
-
-def load_bench():
-    spec = importlib.util.spec_from_file_location("bench_import_latency", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from bench_scripts import load_bench
 
 
 def test_reduced_run_reports_latency_and_memory(tmp_path, capsys):
     output = tmp_path / "latency.json"
-    report = load_bench().main(
+    report = load_bench("bench_import_latency").main(
         ["--reduced", "--repeats", "2", "--batch-sizes", "1", "3", "--output", str(output)]
     )
     assert json.loads(output.read_text()) == report

@@ -1,22 +1,11 @@
 """benchmarks/bench_metaworld_oracle.py: the oracle's episodes on the physics alone, and its lifting
 ablations (the expert's contact or whole path in 3-D instead of lifted with depth)."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
+from bench_scripts import load_bench
 
 pytest.importorskip("metaworld", reason="Meta-World is not installed (pip install -e '.[metaworld]')")
-
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_metaworld_oracle.py"
-
-
-def load_bench():
-    spec = importlib.util.spec_from_file_location("bench_metaworld_oracle", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_each_lift_plans_from_its_own_targets_and_an_easy_episode_succeeds():
@@ -26,7 +15,7 @@ def test_each_lift_plans_from_its_own_targets_and_an_easy_episode_succeeds():
     from lerobot_a0.metaworld.tasks import instruction
     from lerobot_a0.planner import make_planner
 
-    bench, planner = load_bench(), make_planner("mocap_gripper")
+    bench, planner = load_bench("bench_metaworld_oracle"), make_planner("mocap_gripper")
     env = ExpertWaypoints(A0MetaworldEnv("button-press-topdown-v3"))
     try:
         observation, _ = env.reset(seed=200_000)
