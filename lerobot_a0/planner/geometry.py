@@ -64,6 +64,17 @@ def _valid(depth: np.ndarray) -> np.ndarray:
     return np.isfinite(depth) & (depth > 0) & (depth < MAX_DEPTH)
 
 
+def _nearest_pixel(pixel, shape) -> tuple[int, int]:
+    """(col, row) of the pixel centre nearest to sub-pixel ``pixel`` = (x, y), inside the image."""
+    height, width = shape
+    return min(max(int(round(pixel[0])), 0), width - 1), min(max(int(round(pixel[1])), 0), height - 1)
+
+
+def _window(depth: np.ndarray, col: int, row: int, radius: int) -> np.ndarray:
+    """The depth readings within ``radius`` pixels (a square) of (col, row), cut at the image edge."""
+    return depth[max(row - radius, 0) : row + radius + 1, max(col - radius, 0) : col + radius + 1]
+
+
 def depth_at(depth: np.ndarray, pixel, *, max_radius: int = 4, edge_jump: float = 0.01) -> float:
     """Depth (m) seen at sub-pixel ``pixel`` = (x, y), robust to holes.
 
@@ -88,11 +99,11 @@ def depth_at(depth: np.ndarray, pixel, *, max_radius: int = 4, edge_jump: float 
         top = corners[0] * (1 - ax) + corners[1] * ax
         bottom = corners[2] * (1 - ax) + corners[3] * ax
         return float(top * (1 - ay) + bottom * ay)
-    col, row = min(max(int(round(x)), 0), width - 1), min(max(int(round(y)), 0), height - 1)
+    col, row = _nearest_pixel((x, y), depth.shape)
     if _valid(depth[row, col]):
         return float(depth[row, col])
     for radius in range(1, max_radius + 1):
-        window = depth[max(row - radius, 0) : row + radius + 1, max(col - radius, 0) : col + radius + 1]
+        window = _window(depth, col, row, radius)
         valid = window[_valid(window)]
         if valid.size:
             return float(np.median(valid))
@@ -113,10 +124,7 @@ def nearer_surface_depth(
     For a point in the air beside a surface, such as the centre between two fingertips that touch a
     button: its ray passes the button and reads the wall behind it, while the button, a few pixels
     away, is at about the point's own depth."""
-    height, width = depth.shape
-    col, row = min(max(int(round(pixel[0])), 0), width - 1), min(max(int(round(pixel[1])), 0), height - 1)
-    rows = slice(max(row - radius_px, 0), row + radius_px + 1)
-    window = depth[rows, max(col - radius_px, 0) : col + radius_px + 1]
+    window = _window(depth, *_nearest_pixel(pixel, depth.shape), radius_px)
     valid = window[_valid(window)]
     nearest = float(valid.min()) if valid.size else own
     return nearest if own - nearest > jump else None
