@@ -18,6 +18,7 @@ import argparse
 import json
 import logging
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -28,14 +29,16 @@ ROOT = Path(__file__).resolve().parents[1]
 LIFTS = ("depth", "true-contact", "true-path")
 
 
-def oracle_episode(task: str, seed: int, planner, lift: str = "depth") -> dict:
+def oracle_episode(task: str, seed: int, planner, lift: str = "depth", noise_px: float = 0.0) -> dict:
     """One episode; its success, the steps it took and its planning attempts.
 
     ``lift``: how the expert's waypoints become 3-D targets. "depth" is what the oracle column does
     (and A0 must do): lift with depth and choose heights. "true-contact" takes the contact from the
     expert's 3-D track, "true-path" every point: ablations that say how much each lifting step costs
-    and what is left to the motion itself."""
-    from lerobot_a0.data.contract import ENV_ORACLE_WAYPOINTS
+    and what is left to the motion itself. ``noise_px``: Gaussian noise (standard deviation, pixels
+    of the observation) added to each waypoint before lifting: how the planner copes with a model's
+    pointing error rather than the expert's exact waypoints."""
+    from lerobot_a0.data.contract import ENV_DEPTH, ENV_ORACLE_WAYPOINTS
     from lerobot_a0.metaworld.env import A0MetaworldEnv
     from lerobot_a0.metaworld.labels import ExpertWaypoints, expert_waypoints
     from lerobot_a0.metaworld.tasks import instruction
@@ -47,10 +50,13 @@ def oracle_episode(task: str, seed: int, planner, lift: str = "depth") -> dict:
         base = env.unwrapped
         sawyer, waypoints, track = base.sawyer, observation[ENV_ORACLE_WAYPOINTS], env.last_track
         start = np.array(sawyer._get_pos_objects()[:3])
+        noise = np.random.default_rng([seed, zlib.crc32(task.encode())])
+        size = observation[ENV_DEPTH].shape[1]
         attempts, success, failure = 0, False, None
         while sawyer.curr_path_length < sawyer.max_path_length and not success:
             try:
-                plan = plan_attempt(planner, lift, waypoints, track, observation, instruction(task))
+                noisy = waypoints + noise.normal(0.0, noise_px / size, np.shape(waypoints))
+                plan = plan_attempt(planner, lift, noisy, track, observation, instruction(task))
             except DepthLookupError as err:
                 failure = str(err)
                 break
@@ -109,6 +115,12 @@ def main() -> None:
     )
     parser.add_argument("--lift", choices=LIFTS, default="depth", help="ablations: see oracle_episode")
     parser.add_argument(
+        "--noise-px",
+        type=float,
+        default=0.0,
+        help="waypoint noise (pixels, std) before lifting: see oracle_episode",
+    )
+    parser.add_argument(
         "--output", type=Path, default=ROOT / "benchmarks/results/metaworld_oracle_sweep.json"
     )
     args = parser.parse_args()
@@ -117,7 +129,9 @@ def main() -> None:
     tasks = resolve_tasks(args.tasks)
     start, episodes = time.perf_counter(), {}
     for _, task in tqdm(tasks, desc="oracle sweep", unit="task"):
-        episodes[task] = {str(seed): oracle_episode(task, seed, planner, args.lift) for seed in args.seeds}
+        episodes[task] = {
+            str(seed): oracle_episode(task, seed, planner, args.lift, args.noise_px) for seed in args.seeds
+        }
         rate = np.mean([e["success"] for e in episodes[task].values()])
         reasons = sorted({e["reason"] for e in episodes[task].values()} - {"success"})
         print(f"{task:28s} {rate:4.0%}  {'; '.join(reasons)}", flush=True)
@@ -129,6 +143,7 @@ def main() -> None:
         "seeds": args.seeds,
         "motion": json.loads(args.motion),
         "lift": args.lift,
+        "noise_px": args.noise_px,
         "seconds": round(time.perf_counter() - start, 1),
         "groups": {group: float(np.mean(values)) for group, values in groups.items()},
         "mean": float(np.mean(list(rates.values()))),
