@@ -36,3 +36,15 @@ def test_each_lift_plans_from_its_own_targets_and_an_easy_episode_succeeds():
     episode = bench.oracle_episode("button-press-topdown-v3", 200_000, planner, lift="depth")
     assert episode["success"] and episode["reason"] == "success" and episode["attempts"] == 1
     assert 0 < episode["steps"] < 500
+
+
+def test_waypoint_noise_is_seeded_per_episode_and_large_noise_misses_the_button():
+    from lerobot_a0.planner import make_planner
+
+    bench, planner = load_bench("bench_metaworld_oracle"), make_planner("mocap_gripper")
+    noisy = [
+        bench.oracle_episode("button-press-topdown-v3", 200_000, planner, noise_px=2.0) for _ in range(2)
+    ]
+    assert noisy[0] == noisy[1]  # the same noise for the same task and seed
+    missed = bench.oracle_episode("button-press-topdown-v3", 200_000, planner, noise_px=40.0)
+    assert not missed["success"]

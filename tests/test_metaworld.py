@@ -156,7 +156,8 @@ def test_grasp_words_close_the_fingers_on_the_contact_and_the_errors_name_the_pr
         np.full((5, 2), 0.5), depth, intrinsics, camera_to_world, [0.0, 0.6, 0.2], "Pick and place a puck"
     )
     assert plan.interaction == "grasp" and plan.actions[0, 3] == OPEN and plan.grips[2:-4] == [CLOSED] * 5
-    assert plan.contact[2] == pytest.approx(-MocapMotion().grasp_depth, abs=1e-6)
+    motion = MocapMotion()  # straight down, "deeper on the ray" is lower
+    assert plan.contact[2] == pytest.approx(-(motion.grasp_behind + motion.grasp_depth), abs=1e-6)
     with pytest.raises(KeyError, match=r"needs \['observation.depth'\]"):
         planner.plan(
             torch.zeros(1, 5, 2),
@@ -166,6 +167,44 @@ def test_grasp_words_close_the_fingers_on_the_contact_and_the_errors_name_the_pr
         planner.plan_episode(np.full((5, 2), np.nan), depth, intrinsics, camera_to_world, [0, 0.6, 0.2])
     with pytest.raises(ValueError, match="max_step must be in"):
         make_planner("mocap_gripper", motion={"max_step": 0.02})
+
+
+def test_a_grasp_aims_behind_the_face_its_pixel_sees_on_the_same_ray():
+    """A puck's pixel sees its front face; the fingers close around its centre, ``grasp_behind``
+    deeper on that pixel's ray. A push stays on the face it touches."""
+    from lerobot_a0.camera import deproject, uv_to_pixels
+
+    depth, intrinsics, camera_to_world = _flat_table_view()
+    waypoints = np.array([[0.6, 0.4], [0.7, 0.4], [0.7, 0.4], [0.7, 0.4], [0.7, 0.4]])
+    planner = make_planner("mocap_gripper", motion={"grasp_behind": 0.03, "grasp_depth": 0.0})
+    pixel = uv_to_pixels(waypoints[:1], 96, 96)
+    _, held, _, _ = planner.lift(waypoints, depth, intrinsics, camera_to_world, "Push the puck to a goal")
+    _, pushed, _, _ = planner.lift(waypoints, depth, intrinsics, camera_to_world, "Press a button")
+    np.testing.assert_allclose(held, deproject(pixel, np.array([1.03]), intrinsics, camera_to_world)[0])
+    np.testing.assert_allclose(pushed, deproject(pixel, np.array([1.0]), intrinsics, camera_to_world)[0])
+
+
+def test_small_loose_objects_are_held_even_where_the_instruction_pushes_them():
+    planner = make_planner("mocap_gripper")
+    held = ["Push the puck to a goal", "Sweep a puck into a hole", "Push a mug under a coffee machine"]
+    pushed = ["Push and close a drawer", "Press a button", "Slide a plate into a cabinet", "Open a door"]
+    assert [planner.interaction_for(text) for text in held] == ["grasp"] * 3
+    assert [planner.interaction_for(text) for text in pushed] == ["push"] * 4
+    assert make_planner("mocap_gripper", interaction="push").interaction_for(held[0]) == "push"
+
+
+def test_a_push_goes_through_along_its_last_two_centimetres_not_its_last_wobble():
+    """A press 6 cm down whose last waypoint ticks 2 mm back up (a model's noise): the push still
+    goes ``push_through`` further down, along the path's last ``push_baseline``."""
+    from lerobot_a0.planner.mocap import _pushed_through
+
+    contact = np.array([0.0, 0.7, 0.30])
+    path = np.array([[0.0, 0.7, 0.27], [0.0, 0.7, 0.24], [0.0, 0.7, 0.238], [0.0, 0.7, 0.240]])
+    through = _pushed_through(contact, path, distance=0.06, baseline=0.02)
+    np.testing.assert_allclose(through[-1], [0.0, 0.7, 0.18], atol=1e-9)
+    np.testing.assert_array_equal(through[:-1], path[:-1])
+    unmoved = np.repeat(contact[None], 4, axis=0)
+    np.testing.assert_array_equal(_pushed_through(contact, unmoved, 0.06, 0.02), unmoved)
 
 
 def test_a_contact_beside_a_near_surface_takes_that_surface_depth():
@@ -212,7 +251,8 @@ def test_axis_paths_lift_vertically_and_carry_horizontally_along_each_ray():
     u, v = np.round(pixels[0]).astype(int)
     depth[v - 1 : v + 2, u - 1 : u + 2] = camera_depth[0]  # the puck under the contact
     waypoints = pixels_to_uv(pixels, 96, 96)
-    planner = make_planner("mocap_gripper", motion={"grasp_depth": 0.0})  # carry_path="axis" by default
+    # The test's contact is the puck's seen top (carry_path="axis" by default).
+    planner = make_planner("mocap_gripper", motion={"grasp_behind": 0.0, "grasp_depth": 0.0})
     lifted_waypoints = planner.lift(waypoints, depth, intrinsics, camera_to_world, "Pick up the puck")
     interaction, lifted, carried, _ = lifted_waypoints
     assert interaction == "grasp"
@@ -246,7 +286,9 @@ def test_a_carried_object_is_set_down_as_high_above_the_target_as_it_stood_above
     depth, intrinsics, camera_to_world = _flat_table_view()
     depth[40:56, 40:56] = 1.0 - 0.06  # the block under the contact (the centre)
     depth[30:66, 66:96] = 1.0 - 0.10  # the shelf, right of it
-    planner = make_planner("mocap_gripper", motion={"carry_path": "rule", "grasp_depth": 0.03})
+    planner = make_planner(
+        "mocap_gripper", motion={"carry_path": "rule", "grasp_behind": 0.0, "grasp_depth": 0.03}
+    )
     waypoints = np.array([[0.5, 0.5], [0.82, 0.5], [0.82, 0.5], [0.82, 0.5], [0.82, 0.5]])
     _, contact, path, levels = planner.lift(waypoints, depth, intrinsics, camera_to_world, "Pick the block")
     assert contact[2] == pytest.approx(0.03, abs=1e-6)

@@ -49,6 +49,11 @@ logger = logging.getLogger(__name__)
 
 OPEN, CLOSED = -1.0, 1.0  # Meta-World's gripper action: -1 opens, +1 closes
 _GRASP_WORDS = re.compile(r"\b(pick|grasp|place|dunk|insert|hammer|unplug|lift|carry)\w*", re.IGNORECASE)
+# A small loose object is held even where the instruction pushes it: closed fingers slide off a
+# puck or a mug, two fingers around it carry it where the path says.
+_HELD_OBJECTS = re.compile(
+    r"\b(puck|mug|cup|ball|soccer|block|cube|nut|peg|stick|bottle|can)s?\b", re.IGNORECASE
+)
 # A push "from the top", "down" or "up" moves the contact vertically: each post-contact waypoint is
 # the point of its camera ray above or below the contact, not a point at the contact's height.
 _VERTICAL_WORDS = re.compile(r"\b(top|down|up)\b", re.IGNORECASE)
@@ -79,10 +84,16 @@ class MocapMotion:
     vertical_tolerance: float = 0.01
 
     approach_height: float = 0.08  # above the contact before descending onto it
-    grasp_depth: float = 0.015  # below the lifted surface point: the fingers close around, not above
+    # A grasp's TCP sits inside the object, behind the face its pixel sees: ``grasp_behind`` deeper on
+    # the camera ray (about an object's radius), and ``grasp_depth`` lower.
+    grasp_behind: float = 0.025
+    grasp_depth: float = 0.0
     clearance: float = 0.08  # of carried waypoints above their target (`resolve_heights`)
     # A push aims this far past its last waypoint: the welded hand stops short of its mocap under load.
     push_through: float = 0.06
+    # ... along the path's direction over its last ``push_baseline`` at least: a shorter last move is
+    # mostly the waypoints' noise (`_pushed_through`).
+    push_baseline: float = 0.02
     # A push's fingers meet the contact from behind: the TCP stands this far back along the push.
     standoff: float = 0.02
     max_step: float = 0.008  # mocap motion per step (Meta-World allows 0.01)
@@ -159,7 +170,9 @@ class MocapGripperPlanner(Planner):
     def interaction_for(self, instruction: str) -> str:
         if self.interaction != "auto":
             return self.interaction
-        return "grasp" if _GRASP_WORDS.search(instruction or "") else "push"
+        instruction = instruction or ""
+        held = _GRASP_WORDS.search(instruction) or _HELD_OBJECTS.search(instruction)
+        return "grasp" if held else "push"
 
     # ------------------------------------------------------------------ the Planner seam
     def plan(self, waypoints: torch.Tensor, observation: dict) -> torch.Tensor:
@@ -222,22 +235,25 @@ class MocapGripperPlanner(Planner):
         pixels = np.clip(uv_to_pixels(waypoints_uv, width, height), 0.0, [width - 1, height - 1])
         interaction = self.interaction_for(instruction)
         if contact is None:
-            surface = self._lift_contact(pixels[0], depth, intrinsics, extrinsics)
-            contact = surface - [0.0, 0.0, self.motion.grasp_depth if interaction == "grasp" else 0.0]
+            grasp = interaction == "grasp"
+            behind = self.motion.grasp_behind if grasp else 0.0
+            surface = self._lift_contact(pixels[0], depth, intrinsics, extrinsics, behind)
+            contact = surface - [0.0, 0.0, self.motion.grasp_depth if grasp else 0.0]
         contact = np.asarray(contact, dtype=np.float64)
         path, levels = self._post_contact_path(
             pixels[1:], depth, intrinsics, extrinsics, contact, instruction, interaction
         )
         return interaction, contact, path, levels
 
-    def _lift_contact(self, pixel, depth, intrinsics, extrinsics) -> np.ndarray:
-        """(3,) world: the contact pixel lifted with its depth, or the nearest surface's beside it."""
+    def _lift_contact(self, pixel, depth, intrinsics, extrinsics, behind: float = 0.0) -> np.ndarray:
+        """(3,) world: the contact pixel lifted with its depth, or the nearest surface's beside it,
+        ``behind`` metres deeper than the surface seen."""
         seen = depth_at(depth, pixel)
         if self.motion.contact_window > 0:
             radius = max(1, int(round(self.motion.contact_window * depth.shape[1])))
             nearer = nearer_surface_depth(depth, pixel, seen, radius_px=radius, jump=self.motion.contact_jump)
             seen = seen if nearer is None else nearer + self.motion.contact_behind
-        return camera.deproject(pixel[None], np.array([seen]), intrinsics, extrinsics)[0]
+        return camera.deproject(pixel[None], np.array([seen + behind]), intrinsics, extrinsics)[0]
 
     def plan_points(
         self, contact, path, hand, interaction: str, levels: list[HeightLevel] | None = None
@@ -295,7 +311,10 @@ class MocapGripperPlanner(Planner):
         first = OPEN if interaction == "grasp" else CLOSED
         if interaction == "push" and len(path):
             back = -self.motion.standoff * _first_direction(contact, path)
-            contact, path = contact + back, _pushed_through(contact, path, self.motion.push_through) + back
+            contact, path = (
+                contact + back,
+                _pushed_through(contact, path, self.motion.push_through, self.motion.push_baseline) + back,
+            )
             approach = contact + [0.0, 0.0, self.motion.approach_height]
         targets = [approach + lift, contact + lift, contact + lift, *(p + lift for p in path)]
         grips = [first, first, carry, *([carry] * len(path))]
@@ -354,15 +373,20 @@ def _first_direction(contact: np.ndarray, path: np.ndarray) -> np.ndarray:
     return np.zeros(3)
 
 
-def _pushed_through(contact: np.ndarray, path: np.ndarray, distance: float) -> np.ndarray:
-    """``path`` with its last point moved ``distance`` further along its last segment."""
+def _pushed_through(contact: np.ndarray, path: np.ndarray, distance: float, baseline: float) -> np.ndarray:
+    """``path`` with its last point moved ``distance`` further along the path's final direction: from
+    the last point at least ``baseline`` before its end (else the contact) to the end. A short last
+    segment's direction is mostly the waypoints' noise: a press's last 2 mm may point back up."""
     points = np.vstack([contact[None], path])
-    moving = np.nonzero(np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-6)[0]
-    if not len(moving):
+    end = points[-1]
+    reach = np.linalg.norm(points[:-1] - end, axis=1)
+    far = np.nonzero(reach >= baseline)[0]
+    start = points[far[-1]] if len(far) else points[0]
+    segment = end - start
+    if np.linalg.norm(segment) < 1e-6:
         return path
-    segment = points[moving[-1] + 1] - points[moving[-1]]
     pushed = path.copy()
-    pushed[-1] = points[-1] + distance * segment / np.linalg.norm(segment)
+    pushed[-1] = end + distance * segment / np.linalg.norm(segment)
     return pushed
 
 
