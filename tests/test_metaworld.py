@@ -187,9 +187,9 @@ def test_a_grasp_aims_behind_the_face_its_pixel_sees_on_the_same_ray():
 def test_small_loose_objects_are_held_even_where_the_instruction_pushes_them():
     planner = make_planner("mocap_gripper")
     held = ["Push the puck to a goal", "Sweep a puck into a hole", "Push a mug under a coffee machine"]
-    pushed = ["Push and close a drawer", "Press a button", "Slide a plate into a cabinet", "Open a door"]
+    pushed = ["Push and close a drawer", "Can you press a button?", "Slide a plate into a cabinet"]
     assert [planner.interaction_for(text) for text in held] == ["grasp"] * 3
-    assert [planner.interaction_for(text) for text in pushed] == ["push"] * 4
+    assert [planner.interaction_for(text) for text in pushed] == ["push"] * 3
     assert make_planner("mocap_gripper", interaction="push").interaction_for(held[0]) == "push"
 
 

@@ -52,7 +52,7 @@ _GRASP_WORDS = re.compile(r"\b(pick|grasp|place|dunk|insert|hammer|unplug|lift|c
 # A small loose object is held even where the instruction pushes it: closed fingers slide off a
 # puck or a mug, two fingers around it carry it where the path says.
 _HELD_OBJECTS = re.compile(
-    r"\b(puck|mug|cup|ball|soccer|block|cube|nut|peg|stick|bottle|can)s?\b", re.IGNORECASE
+    r"\b(puck|mug|cup|ball|soccer|block|cube|nut|peg|stick|bottle)s?\b", re.IGNORECASE
 )
 # A push "from the top", "down" or "up" moves the contact vertically: each post-contact waypoint is
 # the point of its camera ray above or below the contact, not a point at the contact's height.
