@@ -99,6 +99,10 @@ def test_a0_training_runs_are_reported_one_by_one_with_their_mean_and_minimum(tm
     assert spread["mean"]["medium"] is None  # no medium task was run
     table = results_table(results)
     assert "| seed 7 | 100% |  | 0% |  | 50% |" in table and "| min | 50% |  | 0% |  | 50% |" in table
+    assert "| A0 training run | easy |" in table
+    # A spread measured on other seeds than the columns' names them.
+    results["a0_runs"]["eval_seeds"] = [3000, 3002]
+    assert "| A0 training run (seeds 3000-3002) | easy |" in results_table(results)
 
 
 def test_the_command_refuses_a_repeated_training_seed(tmp_path, capsys):
