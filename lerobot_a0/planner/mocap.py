@@ -51,9 +51,7 @@ OPEN, CLOSED = -1.0, 1.0  # Meta-World's gripper action: -1 opens, +1 closes
 _GRASP_WORDS = re.compile(r"\b(pick|grasp|place|dunk|insert|hammer|unplug|lift|carry)\w*", re.IGNORECASE)
 # A small loose object is held even where the instruction pushes it: closed fingers slide off a
 # puck or a mug, two fingers around it carry it where the path says.
-_HELD_OBJECTS = re.compile(
-    r"\b(puck|mug|cup|ball|soccer|block|cube|nut|peg|stick|bottle)s?\b", re.IGNORECASE
-)
+_HELD_OBJECTS = re.compile(r"\b(puck|mug|cup|ball|soccer|block|cube|nut|peg|stick|bottle)s?\b", re.IGNORECASE)
 # A push "from the top", "down" or "up" moves the contact vertically: each post-contact waypoint is
 # the point of its camera ray above or below the contact, not a point at the contact's height.
 _VERTICAL_WORDS = re.compile(r"\b(top|down|up)\b", re.IGNORECASE)
