@@ -8,6 +8,7 @@ failing episode costs ~1 s instead of ~20 s. Use seeds that no reported table us
 
     python benchmarks/bench_metaworld_oracle.py --tasks mt50 --seeds 200000 200001 200002
     python benchmarks/bench_metaworld_oracle.py --lift true-path   # the planner from the expert's 3-D path
+    python benchmarks/bench_metaworld_oracle.py --noise-px 2       # the waypoints 2 px off, as a model's
 
 Writes benchmarks/results/metaworld_oracle_sweep.json (or --output).
 """

@@ -401,8 +401,8 @@ def runs_table(spread: dict) -> str:
     groups = (*GROUPS, MT50)
     # A spread measured on other episodes than the columns' says on which.
     seeds = spread.get("eval_seeds")
-    name = f"A0 training run (seeds {seeds[0]}-{seeds[1]})" if seeds else "A0 training run"
-    lines = ["", f"| {name} | " + " | ".join(groups) + " |", "|---|" + "---|" * len(groups)]
+    header = f"A0 training run (seeds {seeds[0]}-{seeds[1]})" if seeds else "A0 training run"
+    lines = ["", f"| {header} | " + " | ".join(groups) + " |", "|---|" + "---|" * len(groups)]
     rows = [(f"seed {run['seed']}", run["groups"]) for run in spread["runs"]]
     for name, rates in [*rows, ("mean", spread["mean"]), ("min", spread["min"])]:
         lines.append(f"| {name} | " + " | ".join(percent(rates[group]) for group in groups) + " |")
